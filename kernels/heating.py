@@ -1,0 +1,185 @@
+"""Absorbed environmental fluxes on the two faces of each plate element.
+
+At each quadrature point: the local normal in plate axes, undeformed ``(0, 0, 1)`` or
+deformed ``normalize(-w_x, -w_y, 1)`` from the BFS slope field, carried to inertial axes by
+``R = A(q) C_BP``; then, per face (top: +n, bottom: -n), with d the nadir direction,
+
+    solar   alpha (1 - eta) S f_sun max(n.s, 0)
+    albedo  alpha (1 - eta) A_E S F(gamma) max(r_hat.s, 0)
+    IR      eps J_E F(gamma),          cos(gamma) = n.d
+
+F is the flat-face-to-sphere view factor (docs/environment.md).  ``eta`` is the electrical
+share of the absorbed sunlight on the face carrying cells (zero on the other face).  The
+``max(., 0)`` switch is evaluated as is (the flux is continuous, its derivative one-sided).
+
+Output layout, last axis: (solar_top, solar_bottom, albedo_top, albedo_bottom, ir_top,
+ir_bottom), absorbed heat [W/m^2].
+"""
+import numpy as np
+import warp as wp
+
+from . import shape
+
+wp.set_module_options({"enable_backward": False})
+
+NFLUX = 6
+
+
+@wp.struct
+class HeatingParams:
+    """Environment and surface data of one plate at one instant (SI units)."""
+
+    R: wp.mat33d          # plate axes -> inertial axes (A(q) C_BP)
+    sun: wp.vec3d         # unit sun direction, inertial
+    nadir: wp.vec3d       # unit nadir direction, inertial
+    f_sun: wp.float64     # illuminated fraction of the solar disc [-]
+    albedo_factor: wp.float64  # max(r_hat . s, 0) [-]
+    H: wp.float64         # (R_E + alt) / R_E [-]
+    solar_flux: wp.float64  # S [W/m^2], zero when the solar flux is switched off
+    albedo_flux: wp.float64  # A_E S [W/m^2], zero when albedo is off
+    ir_flux: wp.float64   # J_E [W/m^2], zero when Earth IR is off
+    alpha_top: wp.float64
+    alpha_bottom: wp.float64
+    eps_top: wp.float64
+    eps_bottom: wp.float64
+    eta_top: wp.float64   # electrical share of absorbed sunlight, top face
+    eta_bottom: wp.float64
+    deformed: int         # 1: deformed normal (full model), 0: undeformed
+
+
+@wp.func
+def clip(x: wp.float64, lo: wp.float64, hi: wp.float64) -> wp.float64:
+    return wp.min(wp.max(x, lo), hi)
+
+
+@wp.func
+def earth_view_factor(cos_g: wp.float64, H: wp.float64) -> wp.float64:
+    """View factor from a flat face to a sphere; cos_g = n . nadir, H = r / R_E."""
+    one = wp.float64(1.0)
+    zero = wp.float64(0.0)
+    c = clip(cos_g, -one, one)
+    invH = one / H
+    if c >= invH:
+        return c / (H * H)
+    if c <= -invH:
+        return zero
+    s = wp.sqrt(wp.max(one - c * c, wp.float64(1.0e-300)))
+    r = wp.sqrt(wp.max(H * H - one, zero))
+    pi = wp.float64(3.141592653589793)
+    t1 = wp.float64(0.5) - wp.asin(clip(r / (H * s), -one, one)) / pi
+    t2 = c * wp.acos(clip(-r * c / s, -one, one))
+    t3 = r * wp.sqrt(wp.max(one - H * H * c * c, zero))
+    f = t1 + (t2 - t3) / (pi * H * H)
+    return wp.max(f, zero)
+
+
+@wp.func
+def face_fluxes(n: wp.vec3d, p: HeatingParams) -> wp.spatial_vectord:
+    """The six absorbed fluxes for an inertial unit normal n of the top face."""
+    zero = wp.float64(0.0)
+    one = wp.float64(1.0)
+    ns = wp.dot(n, p.sun)
+    nd = wp.dot(n, p.nadir)
+    sun_lit = p.solar_flux * p.f_sun
+    sol_t = p.alpha_top * (one - p.eta_top) * sun_lit * wp.max(ns, zero)
+    sol_b = p.alpha_bottom * (one - p.eta_bottom) * sun_lit * wp.max(-ns, zero)
+    f_t = earth_view_factor(nd, p.H)
+    f_b = earth_view_factor(-nd, p.H)
+    alb = p.albedo_flux * p.albedo_factor
+    alb_t = p.alpha_top * (one - p.eta_top) * alb * f_t
+    alb_b = p.alpha_bottom * (one - p.eta_bottom) * alb * f_b
+    ir_t = p.eps_top * p.ir_flux * f_t
+    ir_b = p.eps_bottom * p.ir_flux * f_b
+    return wp.spatial_vectord(sol_t, sol_b, alb_t, alb_b, ir_t, ir_b)
+
+
+@wp.func
+def local_normal(
+    wdofs: wp.array2d(dtype=wp.float64), n0: int, n1: int, n2: int, n3: int,
+    s: wp.float64, t: wp.float64, a: wp.float64, b: wp.float64, p: HeatingParams,
+) -> wp.vec3d:
+    nP = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(1.0))
+    if p.deformed != 0:
+        g = shape.bfs_slopes(wdofs, n0, n1, n2, n3, s, t, a, b)
+        nP = wp.normalize(wp.vec3d(-g[0], -g[1], wp.float64(1.0)))
+    return p.R * nP
+
+
+@wp.kernel
+def element_fluxes_kernel(
+    conn: wp.array2d(dtype=wp.int32),
+    qp: wp.array2d(dtype=wp.float64),
+    wdofs: wp.array2d(dtype=wp.float64),
+    a: wp.float64,
+    b: wp.float64,
+    p: HeatingParams,
+    out: wp.array3d(dtype=wp.float64),
+):
+    """One element per thread: fluxes at each of its quadrature points -> out[e, q, 6]."""
+    e = wp.tid()
+    n0 = conn[e, 0]
+    n1 = conn[e, 1]
+    n2 = conn[e, 2]
+    n3 = conn[e, 3]
+    for q in range(qp.shape[0]):
+        n = local_normal(wdofs, n0, n1, n2, n3, qp[q, 0], qp[q, 1], a, b, p)
+        f = face_fluxes(n, p)
+        for j in range(6):
+            out[e, q, j] = f[j]
+
+
+@wp.kernel
+def point_fluxes_kernel(
+    conn: wp.array2d(dtype=wp.int32),
+    elem: wp.array(dtype=wp.int32),
+    st: wp.array2d(dtype=wp.float64),
+    wdofs: wp.array2d(dtype=wp.float64),
+    a: wp.float64,
+    b: wp.float64,
+    p: HeatingParams,
+    out: wp.array2d(dtype=wp.float64),
+):
+    """One point per thread (element index and reference coordinates) -> out[i, 6]."""
+    i = wp.tid()
+    e = elem[i]
+    n = local_normal(wdofs, conn[e, 0], conn[e, 1], conn[e, 2], conn[e, 3], st[i, 0], st[i, 1], a, b, p)
+    f = face_fluxes(n, p)
+    for j in range(6):
+        out[i, j] = f[j]
+
+
+@wp.kernel
+def view_factor_kernel(cos_g: wp.array(dtype=wp.float64), H: wp.float64, out: wp.array(dtype=wp.float64)):
+    i = wp.tid()
+    out[i] = earth_view_factor(cos_g[i], H)
+
+
+def make_params(**kw) -> HeatingParams:
+    """Build a :class:`HeatingParams` from keyword values (numpy / float)."""
+    p = HeatingParams()
+    p.R = wp.mat33d(*np.asarray(kw["R"], dtype=np.float64).ravel())
+    p.sun = wp.vec3d(*np.asarray(kw["sun"], dtype=np.float64))
+    p.nadir = wp.vec3d(*np.asarray(kw["nadir"], dtype=np.float64))
+    for name in ("f_sun", "albedo_factor", "H", "solar_flux", "albedo_flux", "ir_flux",
+                 "alpha_top", "alpha_bottom", "eps_top", "eps_bottom", "eta_top", "eta_bottom"):
+        setattr(p, name, float(kw[name]))
+    p.deformed = int(kw.get("deformed", 0))
+    return p
+
+
+def launch_element_fluxes(conn, qp, wdofs, a, b, params, out, device):
+    wp.launch(element_fluxes_kernel, dim=conn.shape[0],
+              inputs=[conn, qp, wdofs, float(a), float(b), params, out], device=device)
+
+
+def launch_point_fluxes(conn, elem, st, wdofs, a, b, params, out, device):
+    wp.launch(point_fluxes_kernel, dim=elem.shape[0],
+              inputs=[conn, elem, st, wdofs, float(a), float(b), params, out], device=device)
+
+
+def view_factor(cos_g, H, device="cpu"):
+    """Evaluate the kernel's view factor for an array of cos(gamma) (testing and benchmarks)."""
+    c = wp.array(np.ascontiguousarray(cos_g, dtype=np.float64), dtype=wp.float64, device=device)
+    out = wp.zeros(c.shape[0], dtype=wp.float64, device=device)
+    wp.launch(view_factor_kernel, dim=c.shape[0], inputs=[c, float(H), out], device=device)
+    return out.numpy()

@@ -1,0 +1,81 @@
+"""Fixed sparsity patterns and gather maps: element blocks -> SciPy CSR values.
+
+The pattern of a mesh is built once (:class:`FixedPattern`); every later assembly only
+refreshes the values by the deterministic gather kernel of ``kernels/assembly.py``.
+"""
+import numpy as np
+import scipy.sparse as sp
+import warp as wp
+
+from .kernels import assembly as kasm
+
+
+def _gather_map(target: np.ndarray, n_out: int):
+    """Offsets and source indices such that out[i] = sum(values[source[offsets[i]:offsets[i+1]]])."""
+    order = np.argsort(target, kind="stable")
+    counts = np.bincount(target, minlength=n_out)
+    offsets = np.zeros(n_out + 1, dtype=np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    return offsets.astype(np.int32), order.astype(np.int32)
+
+
+class FixedPattern:
+    """Sparsity pattern and gather maps of element blocks with dof lists ``elem_dofs`` (ne, nd).
+
+    Element matrices are laid out as a flat array (ne * nd * nd), row-major per element;
+    element vectors as (ne * nd).
+    """
+
+    def __init__(self, elem_dofs: np.ndarray, n_dofs: int, device="cpu"):
+        elem_dofs = np.asarray(elem_dofs, dtype=np.int64)
+        self.elem_dofs = elem_dofs
+        self.n_elements, self.nd = elem_dofs.shape
+        self.n_dofs = int(n_dofs)
+        self.device = device
+        rows = np.repeat(elem_dofs, self.nd, axis=1).ravel()
+        cols = np.tile(elem_dofs, (1, self.nd)).ravel()
+        key = rows * self.n_dofs + cols
+        uniq, inverse = np.unique(key, return_inverse=True)
+        self.indices = (uniq % self.n_dofs).astype(np.int32)
+        row_of = uniq // self.n_dofs
+        self.indptr = np.zeros(self.n_dofs + 1, dtype=np.int32)
+        np.cumsum(np.bincount(row_of, minlength=self.n_dofs), out=self.indptr[1:])
+        self.nnz = uniq.size
+        self.coo_to_nnz = inverse.astype(np.int64)
+        off, src = _gather_map(inverse, self.nnz)
+        self._m_offsets = wp.array(off, dtype=wp.int32, device=device)
+        self._m_source = wp.array(src, dtype=wp.int32, device=device)
+        voff, vsrc = _gather_map(elem_dofs.ravel(), self.n_dofs)
+        self._v_offsets = wp.array(voff, dtype=wp.int32, device=device)
+        self._v_source = wp.array(vsrc, dtype=wp.int32, device=device)
+        self._m_out = wp.zeros(self.nnz, dtype=wp.float64, device=device)
+        self._v_out = wp.zeros(self.n_dofs, dtype=wp.float64, device=device)
+
+    def matrix_values(self, elem_values: wp.array) -> wp.array:
+        """CSR data (device array, length nnz) from element matrices (any shape, ne*nd*nd values)."""
+        flat = elem_values.reshape((self.n_elements * self.nd * self.nd,))
+        kasm.launch_gather(self._m_offsets, self._m_source, flat, self._m_out, self.device)
+        return self._m_out
+
+    def matrix(self, elem_values: wp.array) -> sp.csr_matrix:
+        """SciPy CSR matrix on the host from element matrices (device array)."""
+        data = self.matrix_values(elem_values).numpy().copy()
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n_dofs, self.n_dofs))
+
+    def vector(self, elem_values: wp.array) -> np.ndarray:
+        """Assembled dof vector on the host from element vectors (ne*nd values)."""
+        flat = elem_values.reshape((self.n_elements * self.nd,))
+        kasm.launch_gather(self._v_offsets, self._v_source, flat, self._v_out, self.device)
+        return self._v_out.numpy().copy()
+
+    def reference_matrix(self, elem_values: np.ndarray) -> sp.csr_matrix:
+        """Straightforward SciPy COO assembly (for checks): duplicates summed by SciPy."""
+        ev = np.asarray(elem_values).reshape(self.n_elements * self.nd * self.nd)
+        rows = np.repeat(self.elem_dofs, self.nd, axis=1).ravel()
+        cols = np.tile(self.elem_dofs, (1, self.nd)).ravel()
+        return sp.coo_matrix((ev, (rows, cols)), shape=(self.n_dofs, self.n_dofs)).tocsr()
+
+    def reference_vector(self, elem_values: np.ndarray) -> np.ndarray:
+        """Straightforward NumPy assembly of element vectors (for checks)."""
+        ev = np.asarray(elem_values).reshape(self.n_elements * self.nd)
+        return np.bincount(self.elem_dofs.ravel(), weights=ev, minlength=self.n_dofs)

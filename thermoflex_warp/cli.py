@@ -1,0 +1,110 @@
+"""Command line: ``thermoflex`` (also ``python -m thermoflex_warp``)."""
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+EXIT_BAD_INPUT = 2
+
+
+def _add_case_overrides(p):
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a case key by its dotted path (list items by index: plate.0.thickness=0.003); "
+                        "VALUE is parsed as TOML")
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog="thermoflex", description=(
+        "Rigid-flexible-thermal coupled dynamics of a satellite with flexible solar-array plates in LEO."))
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+    run = sub.add_parser("run", help="run a case (bundled name or TOML path; default: the default bundled case)")
+    run.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+    run.add_argument("--output", "-o", default=None, metavar="DIR",
+                     help="output directory (default thermoflex-out/<case name>)")
+    run.add_argument("--device", default=None, help="Warp device: cpu | cuda:0 (default: solver.device of the case)")
+    run.add_argument("--coupling", choices=["full", "rigid-thermal", "uncoupled"], default=None,
+                     help="coupling model (default: coupling.model of the case)")
+    run.add_argument("--t-end", type=float, default=None, metavar="S", help="end time [s] (default solver.t_end)")
+    _add_case_overrides(run)
+    g = run.add_mutually_exclusive_group()
+    g.add_argument("--thermal-only", action="store_true", help="temperatures only, structure held rigid")
+    g.add_argument("--mechanical-only", action="store_true", help="structure only, thermal loads off")
+    run.add_argument("--no-progress", action="store_true", help="no progress line")
+    sub.add_parser("cases", help="list the bundled cases")
+    return ap
+
+
+def _load(case_arg, sets):
+    from .config import load_case, parse_set
+    from .defaults import DEFAULT_CASE
+    case = load_case(case_arg or DEFAULT_CASE)
+    if sets:
+        case = case.override(dict(parse_set(s) for s in sets))
+    return case
+
+
+def cmd_run(args):
+    from .simulation import Simulation
+    case = _load(args.case, args.sets)
+    thermal_only = args.thermal_only
+    if args.mechanical_only:
+        print("thermoflex: --mechanical-only needs the structural model, which is not built yet", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not thermal_only:
+        print("thermoflex: note: the structural model is not built yet; running thermal-only "
+              "(plates rigid, attitude as the case says)", file=sys.stderr)
+        thermal_only = True
+    out = Path(args.output) if args.output else Path("thermoflex-out") / case.name
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sim = Simulation(case, device=args.device, coupling=args.coupling, thermal_only=thermal_only)
+    for w in caught:
+        print(f"thermoflex: warning: {w.message}", file=sys.stderr)
+    res = sim.run(t_end=args.t_end, progress=not args.no_progress)
+    res.save(out)
+    pk = res.peaks()
+    print(f"{case.name}: {res.meta['steps']} steps to t = {res.meta['t_end_s']:.1f} s on {res.meta['device']} "
+          f"in {res.meta['wall_time_s']:.1f} s (Newton iterations: {res.meta['newton_iterations_total']})")
+    for k, v in pk.items():
+        print(f"  {k}: {v:.6g}")
+    print(f"  wrote {out / 'results.npz'}, {out / 'summary.json'}, {out / 'summary.png'}")
+    return 0
+
+
+def cmd_cases(args):
+    from .config import list_cases
+    from .defaults import DEFAULT_CASE
+    for name, desc in list_cases():
+        mark = " (default)" if name == DEFAULT_CASE else ""
+        print(f"{name}{mark}: {desc}")
+    return 0
+
+
+def main(argv=None):
+    from .config import CaseError
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    if args.command is None:
+        ap.print_help()
+        return EXIT_BAD_INPUT
+    try:
+        if args.command == "run":
+            return cmd_run(args)
+        if args.command == "cases":
+            return cmd_cases(args)
+    except CaseError as exc:
+        print(f"thermoflex: invalid case: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ValueError as exc:  # e.g. an unavailable device
+        if "device" in str(exc):
+            print(f"thermoflex: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        raise
+    except KeyboardInterrupt:
+        print("\nthermoflex: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

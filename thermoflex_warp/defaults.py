@@ -1,0 +1,1 @@
+DEFAULT_CASE = "leo-solar-array"

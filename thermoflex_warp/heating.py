@@ -1,0 +1,79 @@
+"""Environmental heating of the plates: environment(t) + the flux kernel launch.
+
+Which normal and attitude the heating sees (DESIGN.md section 2):
+
+| model           | attitude                 | normal                 |
+| uncoupled       | nominal                  | undeformed             |
+| rigid-thermal   | computed                 | undeformed             |
+| full            | computed                 | deformed (BFS slopes)  |
+"""
+import numpy as np
+import warp as wp
+
+from .kernels import heating as kh
+from .mesh import PlateMesh
+
+COUPLING_MODELS = ("full", "rigid-thermal", "uncoupled")
+FLUX_NAMES = ("solar_top", "solar_bottom", "albedo_top", "albedo_bottom", "ir_top", "ir_bottom")
+
+
+def heating_view(model: str, A_nominal: np.ndarray, A_computed: np.ndarray):
+    """(attitude matrix the heating sees, use the deformed normal) for a coupling model."""
+    if model == "uncoupled":
+        return A_nominal, False
+    if model == "rigid-thermal":
+        return A_computed, False
+    if model == "full":
+        return A_computed, True
+    raise ValueError(f"coupling.model = {model!r}: allowed {', '.join(COUPLING_MODELS)}")
+
+
+class PlateHeating:
+    """Absorbed fluxes on one plate's quadrature points and at chosen points (device arrays)."""
+
+    def __init__(self, mesh: PlateMesh, plate, environment, device="cpu", points=()):
+        self.mesh = mesh
+        self.device = device
+        on = set(environment.fluxes)
+        self.S = float(environment.solar_flux) if "solar" in on else 0.0
+        self.albedo = float(environment.albedo * environment.solar_flux) if "albedo" in on else 0.0
+        self.ir = float(environment.earth_ir) if "earth_ir" in on else 0.0
+        eta = float(plate.electrical_efficiency)
+        top_cells = getattr(plate, "cell_face", "top") == "top"
+        self.surface = dict(alpha_top=float(plate.top_absorptivity), alpha_bottom=float(plate.bottom_absorptivity),
+                            eps_top=float(plate.top_emissivity), eps_bottom=float(plate.bottom_emissivity),
+                            eta_top=eta if top_cells else 0.0, eta_bottom=0.0 if top_cells else eta)
+        st, _ = mesh.quadrature
+        self.conn = wp.array(mesh.connectivity, dtype=wp.int32, device=device)
+        self.qp = wp.array(st, dtype=wp.float64, device=device)
+        self.flux = wp.zeros((mesh.n_elements, st.shape[0], kh.NFLUX), dtype=wp.float64, device=device)
+        self.zero_slopes = wp.zeros((mesh.n_nodes, 4), dtype=wp.float64, device=device)
+        self.set_points(points)
+
+    def set_points(self, points):
+        """Points (element, s, t) where point_fluxes() evaluates (e.g. the tip)."""
+        pts = list(points) or [self.mesh.tip_point]
+        self.n_points = len(pts)
+        self._pe = wp.array(np.array([p[0] for p in pts], dtype=np.int32), dtype=wp.int32, device=self.device)
+        self._pst = wp.array(np.array([[p[1], p[2]] for p in pts], dtype=np.float64), dtype=wp.float64,
+                             device=self.device)
+        self._pout = wp.zeros((len(pts), kh.NFLUX), dtype=wp.float64, device=self.device)
+
+    def params(self, env, A: np.ndarray, deformed: bool) -> kh.HeatingParams:
+        """Kernel parameters for an :class:`~thermoflex_warp.orbit.Environment` and hub attitude A."""
+        R = np.asarray(A) @ self.mesh.C_BP
+        return kh.make_params(R=R, sun=env.sun, nadir=-np.asarray(env.r_hat), f_sun=env.f_sun,
+                              albedo_factor=env.albedo_factor, H=env.H, solar_flux=self.S,
+                              albedo_flux=self.albedo, ir_flux=self.ir, deformed=int(deformed), **self.surface)
+
+    def element_fluxes(self, params, slopes=None) -> wp.array:
+        """Fluxes at every quadrature point, device array (n_elements, nq, 6) [W/m^2]."""
+        kh.launch_element_fluxes(self.conn, self.qp, self.zero_slopes if slopes is None else slopes,
+                                 self.mesh.a, self.mesh.b, params, self.flux, self.device)
+        return self.flux
+
+    def point_fluxes(self, params, slopes=None) -> np.ndarray:
+        """Fluxes at the chosen points, host array (n_points, 6) [W/m^2]."""
+        kh.launch_point_fluxes(self.conn, self._pe, self._pst, self.zero_slopes if slopes is None else slopes,
+                               self.mesh.a, self.mesh.b, params, self._pout, self.device)
+        return self._pout.numpy().copy()

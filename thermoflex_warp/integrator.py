@@ -1,0 +1,81 @@
+"""Generalised-alpha time integration with Newton iterations.
+
+First-order form (Jansen, Whiting & Hulbert 2000) for ``C dT/dt + F(T, t) = 0``:
+
+    alpha_m = (3 - rho_inf) / (2 (1 + rho_inf)),  alpha_f = 1 / (1 + rho_inf),
+    gamma = 1/2 + alpha_m - alpha_f,
+    T_{n+1}      = T_n + dt ((1 - gamma) V_n + gamma V_{n+1})
+    V_{n+alpha_m} = V_n + alpha_m (V_{n+1} - V_n),  T_{n+alpha_f} = T_n + alpha_f (T_{n+1} - T_n)
+    C V_{n+alpha_m} + F(T_{n+alpha_f}, t_n + alpha_f dt) = 0
+
+Unknown V_{n+1} (= dT/dt at t_{n+1}); Newton matrix ``alpha_m C + alpha_f gamma dt dF/dT``.
+Second order accurate, unconditionally stable for linear problems, high-frequency
+spectral radius rho_inf.  The loads and heating act at t_n + dt / (1 + rho_inf).
+"""
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+
+class ConvergenceError(RuntimeError):
+    """Newton iterations did not converge; names the time, step and residual."""
+
+    def __init__(self, message, t=None, step=None, quantity=None):
+        super().__init__(message)
+        self.t, self.step, self.quantity = t, step, quantity
+
+
+@dataclass(frozen=True)
+class FirstOrderAlpha:
+    rho_inf: float = 0.6
+
+    @property
+    def alpha_m(self) -> float:
+        return (3.0 - self.rho_inf) / (2.0 * (1.0 + self.rho_inf))
+
+    @property
+    def alpha_f(self) -> float:
+        return 1.0 / (1.0 + self.rho_inf)
+
+    @property
+    def gamma(self) -> float:
+        return 0.5 + self.alpha_m - self.alpha_f
+
+    def initial_rate(self, C, F0) -> np.ndarray:
+        """Consistent initial rate: C V_0 = -F(T_0, t_0)."""
+        return spla.spsolve(C.tocsc(), -F0)
+
+    def step(self, T, V, t, dt, C, residual, scale, tol=1e-8, max_iter=30, step_index=None):
+        """One step.  ``residual(T_af, t_af) -> (F, dF/dT)``.  ``scale`` turns dof changes into kelvin.
+
+        Converged when max|scale * dT_{n+1}| <= tol * max(max|scale*T|, 1 K).  Returns
+        (T_{n+1}, V_{n+1}, iterations).
+        """
+        am, af, g = self.alpha_m, self.alpha_f, self.gamma
+        t_af = t + af * dt
+        V1 = V.copy()
+        ref = max(float(np.max(np.abs(scale * T))), 1.0)
+        last = np.inf
+        for it in range(1, max_iter + 1):
+            T1 = T + dt * ((1.0 - g) * V + g * V1)
+            T_af = T + af * (T1 - T)
+            F, J = residual(T_af, t_af)
+            R = C @ (V + am * (V1 - V)) + F
+            if not np.all(np.isfinite(R)):
+                raise ConvergenceError(
+                    f"thermal residual is not finite at t = {t_af:.6g} s (step {step_index})",
+                    t=t_af, step=step_index, quantity="thermal residual")
+            M = (am * C + (af * g * dt) * J).tocsc()
+            dV = spla.spsolve(M, -R)
+            V1 = V1 + dV
+            change = float(np.max(np.abs(scale * (g * dt) * dV)))
+            last = change
+            if change <= tol * ref:
+                T1 = T + dt * ((1.0 - g) * V + g * V1)
+                return T1, V1, it
+        raise ConvergenceError(
+            f"Newton did not converge at t = {t + dt:.6g} s (step {step_index}): last temperature "
+            f"correction {last:.3e} K after {max_iter} iterations (tolerance {tol * ref:.3e} K); "
+            "reduce solver.dt (or solver.thermal_dt) or raise solver.max_iterations",
+            t=t + dt, step=step_index, quantity="temperature correction")

@@ -1,0 +1,73 @@
+"""Figures: the run summary (summary.png)."""
+import numpy as np
+
+
+def _shade_eclipse(ax, t, illum):
+    """Grey bands where the satellite is in shadow (darker: umbra)."""
+    if illum is None or len(t) < 2:
+        return
+    dark = 1.0 - np.asarray(illum)
+    ax.fill_between(t, 0, 1, where=dark > 1e-6, color="0.85", step="mid",
+                    transform=ax.get_xaxis_transform(), zorder=0, linewidth=0, label="shadow")
+
+
+def summary_figure(results, path):
+    """Tip deflection (if any), tip temperatures and difference, absorbed fluxes by source,
+    and attitude error against time, with the shadow shaded."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    a = results.arrays
+    t = a["time"]
+    scale, unit = (1.0, "s") if t[-1] <= 2 * 3600 else (1 / 3600.0, "h")
+    ts = t * scale
+    illum = a.get("illumination")
+    panels = []
+    if "tip_deflection" in a:
+        panels.append("deflection")
+    if "tip_temperature_mean" in a:
+        panels += ["temperature", "difference", "flux"]
+    if "attitude_error_deg" in a:
+        panels.append("attitude")
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.2 * len(panels) + 0.6), sharex=True, squeeze=False)
+    axes = axes[:, 0]
+    n_plates = a["tip_temperature_mean"].shape[-1] if "tip_temperature_mean" in a else a["tip_deflection"].shape[-1]
+    for ax, kind in zip(axes, panels):
+        _shade_eclipse(ax, ts, illum)
+        for p in range(n_plates):
+            lab = f"plate {p}" if n_plates > 1 else None
+            if kind == "deflection":
+                ax.plot(ts, a["tip_deflection"][:, p] * 1e3, label=lab)
+                ax.set_ylabel("tip deflection\n[mm]")
+            elif kind == "temperature":
+                ax.plot(ts, a["tip_temperature_mean"][:, p], label=lab)
+                ax.set_ylabel("tip mean\ntemperature [K]")
+            elif kind == "difference":
+                ax.plot(ts, a["tip_temperature_difference"][:, p], label=lab)
+                ax.set_ylabel("tip top - bottom\n[K]")
+            elif kind == "flux":
+                styles = {"solar": "C1", "albedo": "C0", "ir": "C3"}
+                for src, col in styles.items():
+                    q = a[f"tip_flux_{src}"][:, :, p]
+                    ax.plot(ts, q[:, 0], color=col, label=f"{src} top" if p == 0 else None)
+                    ax.plot(ts, q[:, 1], color=col, ls="--", label=f"{src} bottom" if p == 0 else None)
+                ax.set_ylabel("absorbed at tip\n[W/m$^2$]")
+        if kind == "attitude":
+            ax.plot(ts, a["attitude_error_deg"], color="k")
+            ax.set_ylabel("attitude error\n[deg]")
+        if kind == "flux":
+            ax.legend(loc="upper right", fontsize=7, ncol=3)
+        elif n_plates > 1 and kind != "attitude":
+            ax.legend(loc="upper right", fontsize=7)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel(f"time [{unit}]")
+    title = results.meta.get("case_name", "")
+    kind = results.meta.get("run_kind", "")
+    fig.suptitle(f"{title}  ({kind}, {results.meta.get('coupling', '')}; grey: shadow)", fontsize=10)
+    fig.tight_layout()
+    tmp = str(path) + ".tmp.png"
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    import os
+    os.replace(tmp, path)

@@ -1,0 +1,206 @@
+"""Simulation.run: the time loop, the recorder and the results.
+
+Today the thermal-only run is built (DESIGN.md issue 2): the plate temperatures over the
+orbit with the structure held rigid and the attitude as the case says (prescribed
+profiles; free or controlled attitude of the rigid satellite).  The coupled structure
+arrives with the structure and coupling work.
+"""
+import time
+import warnings
+
+import numpy as np
+import warp as wp
+
+from .attitude import AttitudeModel, matrix_to_quat, rotation_angle_deg
+from .config import CaseError
+from .heating import PlateHeating, heating_view
+from .integrator import FirstOrderAlpha
+from .mesh import PlateMesh
+from .orbit import Orbit
+from .progress import Progress
+from .results import Results, versions
+from .thermal import PlateThermal, ThermalSystem
+from .warp_setup import resolve_device
+
+
+class StiffGradientWarning(UserWarning):
+    """dt >> tau1 with rho_inf near 1: the through-thickness gradient T1 will chatter."""
+
+
+def time_grid(t0, t1, dt, events=()):
+    """Step end times from t0 to t1 with step dt, landing exactly on each event time."""
+    n = max(int(np.ceil((t1 - t0) / dt - 1e-9)), 1)
+    grid = list(t0 + dt * np.arange(1, n + 1))
+    grid[-1] = t1
+    for te in events:
+        if not (t0 < te < t1):
+            continue
+        k = int(np.argmin([abs(g - te) for g in grid]))
+        if abs(grid[k] - te) < 0.05 * dt and k != len(grid) - 1:
+            grid[k] = te
+        else:
+            grid.append(te)
+    return np.array(sorted(set(grid)))
+
+
+class Simulation:
+    """A run of a :class:`~thermoflex_warp.config.Case` on a Warp device.
+
+    ``thermal_only=True``: temperatures with the structure rigid (today's run).
+    """
+
+    def __init__(self, case, device=None, coupling=None, thermal_only=False, mechanical_only=False):
+        if thermal_only and mechanical_only:
+            raise CaseError("run", "thermal-only and mechanical-only", "one of them")
+        if not thermal_only:
+            raise NotImplementedError(
+                "the structural model (hub + flexible plates) is not built yet; "
+                "run with thermal_only=True (command line: --thermal-only)")
+        self.case = case
+        self.device = resolve_device(device or case.solver.device)
+        self.coupling = coupling or case.coupling.model
+        heating_view(self.coupling, np.eye(3), np.eye(3))  # validates the name
+        self.thermal_only = thermal_only
+        self.dt = float(case.solver.thermal_dt or case.solver.dt) if thermal_only else float(case.solver.dt)
+        self.orbit = Orbit.from_case(case)
+        self.attitude = AttitudeModel(case, self.orbit)
+        self.integrator = FirstOrderAlpha(float(case.solver.rho_inf))
+        with wp.ScopedDevice(self.device):
+            self.meshes = [PlateMesh.from_plate(p) for p in case.plates]
+            self.heaters = [PlateHeating(m, p, case.environment, self.device) for m, p in zip(self.meshes, case.plates)]
+            self.plates = [PlateThermal(m, p, case.material_of(i), case.hub.temperature, self.device)
+                           for i, (m, p) in enumerate(zip(self.meshes, case.plates))]
+        self.thermal = ThermalSystem(self.plates)
+        self._scale = self.thermal.scale()
+        self._tips = []
+        for m in self.meshes:
+            e, s, t = m.tip_point
+            self._tips.append((m.connectivity[e], m.bilinear_weights(s, t)))
+        self.warnings = self._check_stiffness()
+        self.t = 0.0
+        self.step_index = 0
+        self.T = self.thermal.initial(float(case.thermal.initial_temperature))
+        self.V = None
+
+    # -------------------------------------------------------------- checks
+    def _check_stiffness(self):
+        msgs = []
+        T0 = float(self.case.thermal.initial_temperature)
+        for i, p in enumerate(self.plates):
+            tau1 = p.section.gradient_time_constant(T0, T0)
+            ratio = self.dt / tau1
+            if ratio > 10.0 and self.integrator.rho_inf > 0.8:
+                msg = (f"plate {i}: dt / tau1 = {ratio:.3g} (tau1 = {tau1:.3g} s) with rho_inf = "
+                       f"{self.integrator.rho_inf}: the through-thickness gradient T1 will flip sign each step "
+                       "and the thermal moment chatter; use rho_inf <= 0.8 (e.g. the default 0.6)")
+                warnings.warn(msg, StiffGradientWarning, stacklevel=3)
+                msgs.append(msg)
+        return msgs
+
+    # -------------------------------------------------------------- physics
+    def attitude_at(self, t):
+        """(nominal A, computed A, computed omega) at t."""
+        A_nom, _ = self.attitude.nominal(t)
+        A, w = self.attitude.rigid(t)
+        return A_nom, A, w
+
+    def heating_params(self, t):
+        env = self.orbit.environment(t)
+        A_nom, A, _ = self.attitude_at(t)
+        A_heat, deformed = heating_view(self.coupling, A_nom, A)
+        return env, [h.params(env, A_heat, deformed) for h in self.heaters]
+
+    def _residual_factory(self):
+        cache = {}
+
+        def residual(T, t):
+            if cache.get("t") != t:
+                _, params = self.heating_params(t)
+                cache["t"] = t
+                cache["fluxes"] = [h.element_fluxes(p) for h, p in zip(self.heaters, params)]
+            return self.thermal.residual_tangent(T, cache["fluxes"])
+        return residual
+
+    # -------------------------------------------------------------- recorder
+    def _record(self, rec, t, iterations):
+        env, params = self.heating_params(t)
+        A_nom, A, w = self.attitude_at(t)
+        rec["time"].append(t)
+        rec["illumination"].append(env.f_sun)
+        tm, td, tmax, tmin, fl = [], [], [], [], []
+        for p, h, prm, Tp, (nodes, wts) in zip(self.plates, self.heaters, params, self.thermal.split(self.T), self._tips):
+            T0 = float(wts @ Tp[2 * nodes])
+            T1 = float(wts @ Tp[2 * nodes + 1])
+            tm.append(T0)
+            td.append(p.section.h * T1)
+            top, bot = p.face_temperatures(Tp)
+            tmax.append(max(top.max(), bot.max()))
+            tmin.append(min(top.min(), bot.min()))
+            fl.append(h.point_fluxes(prm)[0])
+        fl = np.array(fl)  # (plate, 6)
+        rec["tip_temperature_mean"].append(tm)
+        rec["tip_temperature_difference"].append(td)
+        rec["temperature_max"].append(tmax)
+        rec["temperature_min"].append(tmin)
+        rec["tip_flux_solar"].append(fl[:, 0:2].T)
+        rec["tip_flux_albedo"].append(fl[:, 2:4].T)
+        rec["tip_flux_ir"].append(fl[:, 4:6].T)
+        rec["attitude_quaternion"].append(matrix_to_quat(A))
+        rec["angular_velocity"].append(w)
+        rec["attitude_error_deg"].append(rotation_angle_deg(A_nom, A))
+        rec["angular_momentum"].append(self.attitude.angular_momentum(A, w))
+        rec["newton_iterations"].append(iterations)
+        if self.case.output.fields:
+            for i, Tp in enumerate(self.thermal.split(self.T)):
+                rec.setdefault(f"nodal_T0_plate{i}", []).append(Tp[0::2].copy())
+                rec.setdefault(f"nodal_T1_plate{i}", []).append(Tp[1::2].copy())
+
+    # -------------------------------------------------------------- run
+    def run(self, t_end=None, progress=True) -> Results:
+        """Integrate from the current time to ``t_end`` [s] (default ``solver.t_end``)."""
+        t_end = float(self.case.solver.t_end if t_end is None else t_end)
+        if t_end <= self.t:
+            raise CaseError("solver.t_end", t_end, f"> {self.t} s (the current time)")
+        wall0 = time.perf_counter()
+        residual = self._residual_factory()
+        sol = self.case.solver
+        with wp.ScopedDevice(self.device):
+            if self.V is None:
+                F0, _ = residual(self.T, self.t)
+                self.V = self.integrator.initial_rate(self.thermal.C, F0)
+            events = self.orbit.shadow_crossings(self.t, t_end) if self.case.orbit.shadow == "cylindrical" else ()
+            grid = time_grid(self.t, t_end, self.dt, events)
+            rec = {k: [] for k in ("time", "illumination", "tip_temperature_mean", "tip_temperature_difference",
+                                   "temperature_max", "temperature_min", "tip_flux_solar", "tip_flux_albedo",
+                                   "tip_flux_ir", "attitude_quaternion", "angular_velocity", "attitude_error_deg",
+                                   "angular_momentum", "newton_iterations")}
+            self._record(rec, self.t, 0)
+            bar = Progress(self.t, t_end, "thermal" if self.thermal_only else "run", enabled=progress)
+            total_it, max_it = 0, 0
+            every = int(self.case.output.every)
+            for k, t1 in enumerate(grid):
+                dt = t1 - self.t
+                self.T, self.V, it = self.integrator.step(
+                    self.T, self.V, self.t, dt, self.thermal.C, residual, self._scale,
+                    tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=self.step_index + 1)
+                self.t = float(t1)
+                self.step_index += 1
+                total_it += it
+                max_it = max(max_it, it)
+                if (k + 1) % every == 0 or k == len(grid) - 1:
+                    self._record(rec, self.t, it)
+                bar.update(self.t)
+            bar.close()
+        arrays = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
+        arrays["newton_iterations"] = arrays["newton_iterations"].astype(np.int32)
+        meta = {
+            "case_name": self.case.name, "case": self.case.to_dict(), "run_kind":
+            "thermal-only" if self.thermal_only else "coupled", "coupling": self.coupling,
+            "device": self.device, "wall_time_s": time.perf_counter() - wall0,
+            "steps": len(grid), "dt_s": self.dt, "t_end_s": t_end,
+            "newton_iterations_total": total_it, "newton_iterations_max": max_it,
+            "mesh": [list(p.mesh) for p in self.case.plates], "versions": versions(),
+            "warnings": self.warnings,
+        }
+        from .config import case_to_toml
+        return Results(arrays, meta, case_to_toml(self.case))
