@@ -13,3 +13,4 @@ thin Python launcher beside its kernels.
 import warp as _wp
 
 _wp.config.quiet = True
+_wp.config.log_level = 30  # no init banner; warnings still shown

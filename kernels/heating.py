@@ -54,7 +54,13 @@ def clip(x: wp.float64, lo: wp.float64, hi: wp.float64) -> wp.float64:
 
 @wp.func
 def earth_view_factor(cos_g: wp.float64, H: wp.float64) -> wp.float64:
-    """View factor from a flat face to a sphere; cos_g = n . nadir, H = r / R_E."""
+    """View factor from a flat face to a sphere; cos_g = n . nadir, H = r / R_E.
+
+    Partial regime in the atan2 form (identical to DESIGN.md's asin/acos expression, with
+    q = sqrt(1 - H^2 cos^2 g), L = sqrt(H^2 - 1)):
+    F = [atan2(q, L) + (cos g atan2(q, -L cos g) - L q) / H^2] / pi,
+    which stays accurate to round-off at both regime limits (docs/environment.md).
+    """
     one = wp.float64(1.0)
     zero = wp.float64(0.0)
     c = clip(cos_g, -one, one)
@@ -63,13 +69,10 @@ def earth_view_factor(cos_g: wp.float64, H: wp.float64) -> wp.float64:
         return c / (H * H)
     if c <= -invH:
         return zero
-    s = wp.sqrt(wp.max(one - c * c, wp.float64(1.0e-300)))
-    r = wp.sqrt(wp.max(H * H - one, zero))
+    L = wp.sqrt(wp.max(H * H - one, zero))
+    q = wp.sqrt(wp.max(one - H * H * c * c, zero))
     pi = wp.float64(3.141592653589793)
-    t1 = wp.float64(0.5) - wp.asin(clip(r / (H * s), -one, one)) / pi
-    t2 = c * wp.acos(clip(-r * c / s, -one, one))
-    t3 = r * wp.sqrt(wp.max(one - H * H * c * c, zero))
-    f = t1 + (t2 - t3) / (pi * H * H)
+    f = (wp.atan2(q, L) + (c * wp.atan2(q, -L * c) - L * q) / (H * H)) / pi
     return wp.max(f, zero)
 
 

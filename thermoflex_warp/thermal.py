@@ -133,3 +133,20 @@ class ThermalSystem:
         for i in range(len(self.plates)):
             T[self.offsets[i]:self.offsets[i + 1]:2] = T0
         return T
+
+    def solve_steady(self, fluxes, T_guess: np.ndarray, tol=1e-11, max_iter=60) -> np.ndarray:
+        """Steady temperatures F(T) = 0 for frozen fluxes, by Newton from T_guess."""
+        import scipy.sparse.linalg as spla
+        T = np.array(T_guess, dtype=float)
+        scale = self.scale()
+        for _ in range(max_iter):
+            F, J = self.residual_tangent(T, fluxes)
+            dT = spla.spsolve(J.tocsc(), -F)
+            if not np.all(np.isfinite(dT)):
+                raise RuntimeError("steady thermal solve failed: singular tangent (no radiation and no root sink?)")
+            # damp steps that would take a temperature below 10 % of its value (T^4 radiation)
+            lim = np.min(np.where(scale * dT < 0, 0.9 * np.abs(T[0::2]).repeat(2) / np.maximum(np.abs(dT * scale), 1e-300), 1.0))
+            T += min(1.0, lim) * dT
+            if np.max(np.abs(scale * dT)) <= tol * max(np.max(np.abs(T[0::2])), 1.0):
+                return T
+        raise RuntimeError(f"steady thermal solve did not converge in {max_iter} Newton iterations")

@@ -2,6 +2,7 @@
 import warp as wp
 
 wp.config.quiet = True
+wp.config.log_level = 30
 _initialised = False
 
 

@@ -1,0 +1,479 @@
+"""Schema of a case file: :class:`CaseError`, the checks, and the section dataclasses.
+
+Each section is a frozen dataclass whose fields are the TOML keys; a field's metadata
+holds its check, a callable ``check(value, key) -> stored value`` that raises
+:class:`CaseError` naming the dotted key, the value and the allowed range (with its
+unit).  :func:`build_section` turns one TOML table into its dataclass.  Imports nothing of
+the project (DESIGN.md section 3).
+"""
+from __future__ import annotations
+
+import difflib
+import math
+import re
+from dataclasses import MISSING, dataclass, field, fields, replace
+
+import numpy as np
+
+__all__ = [
+    "CaseError", "Orbit", "Environment", "Hub", "Attitude", "Plate", "Material", "Thermal",
+    "Coupling", "Structure", "Damping", "Solver", "Output", "build_section", "check_name",
+    "check_string", "unknown_key_error", "FLUX_NAMES",
+]
+
+
+class _Unset:
+    """Marks "no value" in a :class:`CaseError` (picklable as the module singleton)."""
+
+    def __repr__(self):
+        return "<unset>"
+
+    def __reduce__(self):
+        return "_UNSET"
+
+
+_UNSET = _Unset()
+
+
+def _show(value, limit=200):
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+class CaseError(ValueError):
+    """A case key with a value the product refuses (exit status 2 on the command line).
+
+    Attributes: ``key`` (dotted path, e.g. ``"plate.0.thickness"``), ``value`` (the value
+    given; None where there was none, e.g. a missing key), ``allowed`` (the allowed
+    values or range, with the unit), ``reason`` (what is wrong, short).
+    ``str(e)`` reads ``"plate.0.thickness = -0.001: out of range, allowed: > 0 [m]"``.
+    """
+
+    def __init__(self, key, value=_UNSET, reason="invalid value", allowed="", detail=None,
+                 show_value=True):
+        super().__init__(key, value, reason, allowed, detail, show_value)
+        self.key = str(key)
+        self.value = None if value is _UNSET else value
+        self.reason = reason
+        self.allowed = allowed
+        if detail is None:
+            detail = reason + (f", allowed: {allowed}" if allowed else "")
+        head = self.key if (value is _UNSET or not show_value) else f"{self.key} = {_show(value)}"
+        self.message = f"{head}: {detail}"
+
+    def __str__(self):
+        return self.message
+
+
+def unknown_key_error(key, value, label, allowed_names):
+    """CaseError for a key that the section ``label`` (e.g. ``"[orbit]"``) does not have."""
+    last = key.rsplit(".", 1)[-1]
+    names = ", ".join(allowed_names)
+    hint = difflib.get_close_matches(last, list(allowed_names), n=1)
+    detail = f"unknown key (allowed keys in {label}: {names})"
+    if hint:
+        detail += f"; did you mean {hint[0]!r}?"
+    return CaseError(key, value, "unknown key", names, detail=detail, show_value=False)
+
+
+# --------------------------------------------------------------------------- checks
+def _is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _to_float(v, key, allowed):
+    if not _is_number(v):
+        raise CaseError(key, v, "expected a number", allowed)
+    try:
+        x = float(v)
+    except OverflowError:
+        x = math.inf
+    if not math.isfinite(x):
+        raise CaseError(key, v, "not a finite number", allowed)
+    return x
+
+
+def _to_int(v, key, allowed):
+    if not isinstance(v, int) or isinstance(v, bool):
+        raise CaseError(key, v, "expected an integer", allowed)
+    return int(v)
+
+
+def _seq(v, key, n, what, allowed):
+    if not isinstance(v, (list, tuple)) or len(v) != n:
+        raise CaseError(key, v, f"expected a list of {n} {what}", allowed)
+    return list(v)
+
+
+def _checker(allowed):
+    def wrap(fn):
+        fn.allowed = allowed
+        return fn
+    return wrap
+
+
+def number(allowed, ok=None):
+    """A finite float (int accepted, bool refused) with ``ok(x)`` true."""
+    @_checker(allowed)
+    def check(v, key):
+        x = _to_float(v, key, allowed)
+        if ok is not None and not ok(x):
+            raise CaseError(key, v, "out of range", allowed)
+        return x
+    return check
+
+
+def positive(unit):
+    return number(f"> 0 [{unit}]", lambda x: x > 0)
+
+
+def nonneg(unit):
+    return number(f">= 0 [{unit}]", lambda x: x >= 0)
+
+
+def fraction(unit="-"):
+    return number(f"[0, 1] [{unit}]", lambda x: 0.0 <= x <= 1.0)
+
+
+def integer(allowed, ok):
+    @_checker(allowed)
+    def check(v, key):
+        x = _to_int(v, key, allowed)
+        if not ok(x):
+            raise CaseError(key, v, "out of range", allowed)
+        return x
+    return check
+
+
+@_checker("true or false")
+def boolean(v, key):
+    if not isinstance(v, bool):
+        raise CaseError(key, v, "expected true or false", "true or false")
+    return v
+
+
+def check_string(v, key, allowed="a string"):
+    if not isinstance(v, str):
+        raise CaseError(key, v, "expected a string", allowed)
+    try:
+        v.encode("utf-8")
+    except UnicodeEncodeError:
+        raise CaseError(key, v, "not valid Unicode text", allowed) from None
+    return v
+
+
+def _quoted(options):
+    return ", ".join(f'"{o}"' for o in options)
+
+
+def choice(*options):
+    allowed = "one of " + _quoted(options)
+
+    @_checker(allowed)
+    def check(v, key):
+        check_string(v, key, allowed)
+        if v not in options:
+            raise CaseError(key, v, "not an allowed value", allowed)
+        return v
+    return check
+
+
+@_checker("a non-empty string without / or \\")
+def check_name(v, key):
+    check_string(v, key, check_name.allowed)
+    if not v.strip() or any(c in v for c in "/\\\0"):
+        raise CaseError(key, v, "not a usable name", check_name.allowed)
+    return v
+
+
+def vector3(allowed, ok=None, what="number"):
+    @_checker(allowed)
+    def check(v, key):
+        items = _seq(v, key, 3, "numbers", allowed)
+        out = tuple(_to_float(x, key, allowed) for x in items)
+        if ok is not None and not all(ok(x) for x in out):
+            raise CaseError(key, v, f"each {what} out of range", allowed)
+        return out
+    return check
+
+
+def _unit(v, key, n, tol, allowed, what="vector"):
+    items = _seq(v, key, n, "numbers", allowed)
+    x = tuple(_to_float(c, key, allowed) for c in items)
+    norm = math.hypot(*x)
+    if norm == 0.0:
+        raise CaseError(key, v, f"zero {what}", allowed)
+    if not math.isfinite(norm) or abs(norm - 1.0) > tol:
+        raise CaseError(key, v, f"not a unit {what} (|v| = {norm:.10g})", allowed)
+    return tuple(c / norm for c in x)
+
+
+def unit_vector(unit="-"):
+    allowed = f"3 numbers with |v| = 1 within 1e-4 [{unit}, hub axes]"
+
+    @_checker(allowed)
+    def check(v, key):
+        return _unit(v, key, 3, 1e-4, allowed)
+    return check
+
+
+_ORIENT = '"nadir", "sun" or a quaternion [x, y, z, w] with |q| = 1 within 1e-6'
+
+
+@_checker(_ORIENT)
+def orientation(v, key):
+    """"nadir", "sun" or a unit quaternion [x, y, z, w] (scalar last), stored normalised."""
+    if isinstance(v, (list, tuple)):
+        return _unit(v, key, 4, 1e-6, _ORIENT, "quaternion")
+    if isinstance(v, str) and v in ("nadir", "sun"):
+        return v
+    raise CaseError(key, v, "not an attitude", _ORIENT)
+
+
+@_checker('"orbital" or 3 finite numbers [rad/s, hub axes]')
+def angular_velocity(v, key):
+    if isinstance(v, (list, tuple)):
+        return vector3(angular_velocity.allowed)(v, key)
+    if isinstance(v, str) and v == "orbital":
+        return v
+    raise CaseError(key, v, "not an angular velocity", angular_velocity.allowed)
+
+
+@_checker("the NAME of a [materials.NAME] section")
+def material_name(v, key):
+    return check_string(v, key, material_name.allowed)
+
+
+@_checker("two integers [elements along the span, across], each in 1..4096")
+def mesh(v, key):
+    items = _seq(v, key, 2, "integers", mesh.allowed)
+    out = tuple(_to_int(x, key, mesh.allowed) for x in items)
+    if not all(1 <= x <= 4096 for x in out):
+        raise CaseError(key, v, "out of range", mesh.allowed)
+    return out
+
+
+FLUX_NAMES = ("solar", "albedo", "earth_ir")
+
+
+@_checker("a list of distinct names among " + _quoted(FLUX_NAMES) + " (may be empty)")
+def flux_list(v, key):
+    if not isinstance(v, (list, tuple)):
+        raise CaseError(key, v, "expected a list of strings", flux_list.allowed)
+    for item in v:
+        if not isinstance(item, str) or item not in FLUX_NAMES:
+            raise CaseError(key, v, f"unknown flux {_show(item)}", flux_list.allowed)
+    if len(set(v)) != len(v):
+        raise CaseError(key, v, "duplicate flux", flux_list.allowed)
+    return tuple(v)
+
+
+@_checker("3x3 symmetric positive-definite matrix whose principal moments satisfy the "
+          "triangle inequality [kg m^2]")
+def inertia(v, key):
+    allowed = inertia.allowed
+    rows = _seq(v, key, 3, "rows of 3 numbers (3x3)", allowed)
+    m = np.array([[_to_float(x, key, allowed) for x in _seq(r, key, 3, "rows of 3 numbers (3x3)",
+                                                            allowed)] for r in rows])
+    scale = float(np.max(np.abs(m)))
+    if scale == 0.0:
+        raise CaseError(key, v, "not positive definite (zero matrix)", allowed)
+    a = m / scale
+    if np.max(np.abs(a - a.T)) > 1e-9:
+        raise CaseError(key, v, "not symmetric (within 1e-9 relative)", allowed)
+    a = 0.5 * (a + a.T)
+    lam = np.linalg.eigvalsh(a)
+    if not np.all(lam > 1e-12):
+        raise CaseError(key, v, f"not positive definite (principal moments "
+                                f"{', '.join(f'{x * scale:.6g}' for x in lam)})", allowed)
+    if lam[2] > lam[0] + lam[1] + 1e-6 * lam[2]:
+        raise CaseError(key, v, "principal moments break the triangle inequality "
+                                f"({', '.join(f'{x * scale:.6g}' for x in lam)})", allowed)
+    sym = 0.5 * (m + m.T)
+    return tuple(tuple(float(x) for x in row) for row in sym)
+
+
+_DEVICE = re.compile(r"cpu|cuda(:\d+)?\Z")
+
+
+@_checker('"cpu", "cuda" or "cuda:N"')
+def device(v, key):
+    check_string(v, key, device.allowed)
+    if not _DEVICE.match(v):
+        raise CaseError(key, v, "not a device name", device.allowed)
+    return v
+
+
+# --------------------------------------------------------------------------- sections
+REQUIRED = MISSING
+
+
+def _f(default, check):
+    if default is REQUIRED:
+        return field(metadata={"check": check})
+    return field(default=default, metadata={"check": check})
+
+
+@dataclass(frozen=True, kw_only=True)
+class Orbit:
+    """[orbit]: circular orbit; angles in degrees."""
+    altitude: float = _f(500e3, number(">= 100e3 and < 1e8 [m]", lambda x: 100e3 <= x < 1e8))
+    beta_deg: float = _f(0.0, number("[-90, 90] [deg]", lambda x: -90.0 <= x <= 90.0))
+    phase_deg: float = _f(0.0, number("any finite number [deg]"))
+    earth_radius: float = _f(6371e3, positive("m"))
+    shadow: str = _f("conical", choice("conical", "cylindrical"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Environment:
+    """[environment]: solar flux S, albedo factor A_E, Earth IR exitance J_E."""
+    solar_flux: float = _f(1361.0, nonneg("W/m^2"))
+    albedo: float = _f(0.30, fraction())
+    earth_ir: float = _f(237.0, nonneg("W/m^2"))
+    fluxes: tuple = _f(FLUX_NAMES, flux_list)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Hub:
+    """[hub]: the rigid hub; inertia about its centre of mass in hub axes [kg m^2]."""
+    mass: float = _f(500.0, positive("kg"))
+    inertia: tuple = _f(((400.0, 0.0, 0.0), (0.0, 400.0, 0.0), (0.0, 0.0, 300.0)), inertia)
+    size: tuple = _f((1.0, 1.0, 1.0), vector3("3 numbers > 0 [m]", lambda x: x > 0, "size"))
+    temperature: float = _f(293.15, positive("K"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Attitude:
+    """[attitude]: mode, initial state, prescribed profile, controller gains."""
+    mode: str = _f("free", choice("free", "prescribed", "controlled"))
+    initial: object = _f("nadir", orientation)
+    angular_velocity: object = _f("orbital", angular_velocity)
+    profile: str = _f("inertial", choice("inertial", "orbital-rate", "spin-up"))
+    spin_axis: tuple = _f((0.0, 1.0, 0.0), unit_vector())
+    spin_rate: float = _f(0.0, number("any finite number [rad/s]"))
+    spin_time: float = _f(1.0, positive("s"))
+    target: object = _f("nadir", orientation)
+    kp: float = _f(0.0, nonneg("N m/rad"))
+    kd: float = _f(0.0, nonneg("N m s/rad"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Plate:
+    """[[plate]]: one thin rectangular panel clamped at its root edge (plate axes P:
+    x along ``span_axis``, z along ``normal_axis`` (the top face), y = z x x)."""
+    length: float = _f(REQUIRED, positive("m"))
+    width: float = _f(REQUIRED, positive("m"))
+    thickness: float = _f(REQUIRED, positive("m"))
+    root: tuple = _f((0.5, 0.0, 0.0), vector3("3 finite numbers [m, hub axes]"))
+    span_axis: tuple = _f((1.0, 0.0, 0.0), unit_vector())
+    normal_axis: tuple = _f((0.0, 0.0, 1.0), unit_vector())
+    mesh: tuple = _f((8, 4), mesh)
+    material: str = _f(REQUIRED, material_name)
+    top_absorptivity: float = _f(0.80, fraction())
+    top_emissivity: float = _f(0.85, fraction())
+    bottom_absorptivity: float = _f(0.30, fraction())
+    bottom_emissivity: float = _f(0.80, fraction())
+    electrical_efficiency: float = _f(0.0, number("[0, 1) [-]", lambda x: 0.0 <= x < 1.0))
+    cell_face: str = _f("top", choice("top", "bottom"))
+    root_conductance: float = _f(0.0, nonneg("W/(m K)"))
+
+    def _cross_check(self, path):
+        limit = min(self.length, self.width)
+        if not self.thickness < limit:
+            raise CaseError(f"{path}.thickness", self.thickness, "out of range",
+                            f"> 0 and < min(length, width) = {limit:g} [m]",
+                            detail=f"out of range, not thinner than min(length, width) = "
+                                   f"{limit:g}, allowed: > 0 and < {limit:g} [m]")
+        dot = sum(a * b for a, b in zip(self.span_axis, self.normal_axis))
+        if abs(dot) > 1e-6:
+            raise CaseError(f"{path}.normal_axis", list(self.normal_axis),
+                            f"not perpendicular to span_axis (n . s = {dot:.3g})",
+                            "a unit vector with |n . span_axis| <= 1e-6")
+        return self
+
+
+@dataclass(frozen=True, kw_only=True)
+class Material:
+    """[materials.NAME]: isotropic material; ``conductivity_z`` through the thickness."""
+    density: float = _f(REQUIRED, positive("kg/m^3"))
+    youngs_modulus: float = _f(REQUIRED, positive("Pa"))
+    poisson_ratio: float = _f(REQUIRED, number("(-1, 0.5) [-]", lambda x: -1.0 < x < 0.5))
+    expansion: float = _f(REQUIRED, number("|x| < 1e-3 [1/K]", lambda x: abs(x) < 1e-3))
+    conductivity: float = _f(REQUIRED, positive("W/(m K)"))
+    conductivity_z: float = _f(None, positive("W/(m K)"))
+    specific_heat: float = _f(REQUIRED, positive("J/(kg K)"))
+    reference_temperature: float = _f(293.15, positive("K"))
+
+    def _cross_check(self, path):
+        if self.conductivity_z is None:
+            return replace(self, conductivity_z=self.conductivity)
+        return self
+
+
+@dataclass(frozen=True, kw_only=True)
+class Thermal:
+    """[thermal]: uniform initial temperature T0 (T1 starts at 0)."""
+    initial_temperature: float = _f(290.0, positive("K"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Coupling:
+    """[coupling]: which normal and attitude the heating sees."""
+    model: str = _f("full", choice("full", "rigid-thermal", "uncoupled"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Structure:
+    """[structure]: geometric stiffening on/off; modes = 0 full FE model, N > 0 reduced."""
+    geometric_stiffening: bool = _f(True, boolean)
+    modes: int = _f(0, integer("an integer >= 0", lambda x: x >= 0))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Damping:
+    """[damping]: Rayleigh damping C = a_M M + b_K K."""
+    rayleigh_mass: float = _f(0.0, nonneg("1/s"))
+    rayleigh_stiffness: float = _f(0.0, nonneg("s"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Solver:
+    """[solver]: time step, end time, generalised-alpha rho_inf, Newton settings."""
+    dt: float = _f(0.05, positive("s"))
+    t_end: float = _f(600.0, positive("s"))
+    thermal_dt: float | None = _f(None, positive("s"))
+    rho_inf: float = _f(0.6, fraction())
+    tolerance: float = _f(1e-8, number("(0, 1) [-]", lambda x: 0.0 < x < 1.0))
+    max_iterations: int = _f(30, integer("an integer >= 1", lambda x: x >= 1))
+    device: str = _f("cpu", device)
+    linear_solver: str = _f("direct", choice("direct", "krylov"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Output:
+    """[output]: record every N steps, nodal fields, checkpoint every N steps (0: none)."""
+    every: int = _f(1, integer("an integer >= 1 [steps]", lambda x: x >= 1))
+    fields: bool = _f(False, boolean)
+    checkpoint_every: int = _f(0, integer("an integer >= 0 [steps, 0 = none]", lambda x: x >= 0))
+
+
+def build_section(cls, table, path, label):
+    """Validate one TOML table ``table`` at dotted ``path`` into an instance of ``cls``."""
+    if not isinstance(table, dict):
+        raise CaseError(path, table, "expected a table", f"a {label} table")
+    names = [f.name for f in fields(cls)]
+    for k in table:
+        if k not in names:
+            raise unknown_key_error(f"{path}.{k}", table[k], label, names)
+    values = {}
+    for f in fields(cls):
+        key = f"{path}.{f.name}"
+        check = f.metadata["check"]
+        if f.name in table:
+            values[f.name] = check(table[f.name], key)
+        elif f.default is MISSING:
+            raise CaseError(key, reason="missing required key",
+                            allowed=getattr(check, "allowed", ""))
+    obj = cls(**values)
+    post = getattr(obj, "_cross_check", None)
+    return post(path) if post is not None else obj
