@@ -28,7 +28,7 @@ def summary_figure(results, path):
         panels.append("deflection")
     if "tip_temperature_mean" in a:
         panels += ["temperature", "difference", "flux"]
-    if "attitude_error_deg" in a:
+    if "attitude_error_deg" in a and np.max(a["attitude_error_deg"]) > 0.0:
         panels.append("attitude")
     fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.2 * len(panels) + 0.6), sharex=True, squeeze=False)
     axes = axes[:, 0]

@@ -121,6 +121,14 @@ class Simulation:
             return self.thermal.residual_tangent(T, cache["fluxes"])
         return residual
 
+    def steady_temperatures(self, t=None):
+        """Steady T0/T1 (dof vector) for the fluxes frozen at time t [s] (default: now)."""
+        t = self.t if t is None else float(t)
+        with wp.ScopedDevice(self.device):
+            _, params = self.heating_params(t)
+            fluxes = [h.element_fluxes(p) for h, p in zip(self.heaters, params)]
+            return self.thermal.solve_steady(fluxes, self.T)
+
     # -------------------------------------------------------------- recorder
     def _record(self, rec, t, iterations):
         env, params = self.heating_params(t)

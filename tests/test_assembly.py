@@ -1,0 +1,47 @@
+"""Fixed-pattern gather assembly (kernels/assembly.py) against straightforward SciPy COO assembly."""
+import numpy as np
+import warp as wp
+
+from thermoflex_warp.assembly import FixedPattern
+from thermoflex_warp.mesh import PlateMesh
+from thermoflex_warp.thermal import PlateThermal
+from types import SimpleNamespace as NS
+
+
+def test_gather_equals_coo_assembly(device):
+    """Random element blocks: the gather (fixed summation order) equals SciPy's duplicate summation to round-off."""
+    m = PlateMesh(2.0, 1.0, 5, 3)
+    rng = np.random.default_rng(1)
+    for dofs, n in ((m.thermal_element_dofs, m.n_thermal_dofs), (m.structural_element_dofs, m.n_structural_dofs)):
+        pat = FixedPattern(dofs, n, device=device)
+        ev = rng.standard_normal((m.n_elements, dofs.shape[1], dofs.shape[1]))
+        A = pat.matrix(wp.array(ev, dtype=wp.float64, device=device))
+        B = pat.reference_matrix(ev)
+        assert A.nnz == B.nnz
+        assert abs(A - B).max() <= 1e-14 * abs(B).max()
+        vv = rng.standard_normal((m.n_elements, dofs.shape[1]))
+        np.testing.assert_allclose(pat.vector(wp.array(vv, dtype=wp.float64, device=device)),
+                                   pat.reference_vector(vv), rtol=1e-14, atol=1e-14)
+
+
+def test_thermal_constant_operators(device):
+    """Capacity sums to rho c h A (T0 rows) and rho c h^3/12 A (T1 rows); conduction annihilates a
+    uniform T0 (no root sink) and both matrices are symmetric positive (semi-)definite."""
+    m = PlateMesh(1.5, 0.5, 6, 2)
+    plate = NS(thickness=0.003, top_emissivity=0.8, bottom_emissivity=0.7, root_conductance=0.0)
+    mat = NS(density=2000.0, specific_heat=900.0, conductivity=100.0, conductivity_z=20.0)
+    th = PlateThermal(m, plate, mat, 293.15, device)
+    C, K = th.C.toarray(), th.K.toarray()
+    rc, h, A = 2000.0 * 900.0, 0.003, m.area
+    assert np.isclose(C[0::2, 0::2].sum(), rc * h * A, rtol=1e-13)
+    assert np.isclose(C[1::2, 1::2].sum(), rc * h ** 3 / 12 * A, rtol=1e-13)
+    assert np.allclose(C, C.T, atol=0) and np.allclose(K, K.T, rtol=1e-14, atol=1e-14 * abs(K).max())
+    ones = np.zeros(m.n_thermal_dofs)
+    ones[0::2] = 1.0
+    assert np.max(np.abs(K @ ones)) < 1e-12 * abs(K).max()
+    # k_z h couples T1 like a mass: the T1 block of K acting on a uniform T1 sums to k_z h A
+    t1 = np.zeros(m.n_thermal_dofs)
+    t1[1::2] = 1.0
+    assert np.isclose((K @ t1)[1::2].sum(), 20.0 * h * A, rtol=1e-12)
+    assert np.min(np.linalg.eigvalsh(C)) > 0
+    assert np.min(np.linalg.eigvalsh(K)) > -1e-9 * abs(K).max()

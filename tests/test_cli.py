@@ -1,0 +1,68 @@
+"""The command line (`thermoflex`, `python -m thermoflex_warp`): outputs, bad input and exit status 2."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from thermoflex_warp.cli import main
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "thermoflex_warp", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=300)
+
+
+def test_cases_lists_the_default(capsys):
+    assert main(["cases"]) == 0
+    out = capsys.readouterr().out
+    assert "leo-solar-array (default)" in out
+
+
+def test_thermal_only_run_writes_results(tmp_path):
+    out = tmp_path / "run"
+    p = run_cli("run", "--thermal-only", "--output", str(out), "--t-end", "300", "--set", "plate.0.mesh=[4, 2]",
+                "--set", "solver.thermal_dt=30.0")
+    assert p.returncode == 0, p.stderr
+    with np.load(out / "results.npz") as z:
+        assert z["time"][-1] == pytest.approx(300.0)
+        assert z["tip_flux_ir"].shape[1:] == (2, 1)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["case"]["plate"][0]["mesh"] == [4, 2]
+    assert s["run_kind"] == "thermal-only"
+    assert (out / "summary.png").exists()
+
+
+def test_default_output_directory(tmp_path):
+    p = run_cli("run", "--thermal-only", "--t-end", "60", "--set", "plate.0.mesh=[2, 1]", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "thermoflex-out" / "leo-solar-array" / "results.npz").exists()
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--set", "plate.0.thickness=-0.001"], "plate.0.thickness"),
+    (["--set", "orbit.altitud=500e3"], "orbit.altitud"),
+    (["--set", "plate.0.top_absorptivity=1.5"], "plate.0.top_absorptivity"),
+    (["--set", "orbit.altitude=50e3"], "orbit.altitude"),
+    (["--set", "plate.0.material=\"steel\""], "plate.0.material"),
+    (["--set", "noequals"], "noequals"),
+    (["no-such-case"], "no-such-case"),
+    (["--device", "cuda:7"], "cuda:7"),
+])
+def test_bad_input_exits_2_naming_the_key(capsys, args, needle):
+    rc = main(["run", "--thermal-only", "--t-end", "10", *args])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert needle in err
+    assert "Traceback" not in err
+
+
+def test_mechanical_only_is_refused_until_the_structure_exists(capsys):
+    assert main(["run", "--mechanical-only"]) == 2
+    assert "structural model" in capsys.readouterr().err
+
+
+def test_module_entry_point_help():
+    p = run_cli("--help")
+    assert p.returncode == 0 and "run" in p.stdout
