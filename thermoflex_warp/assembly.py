@@ -60,7 +60,8 @@ class FixedPattern:
     def matrix(self, elem_values: wp.array) -> sp.csr_matrix:
         """SciPy CSR matrix on the host from element matrices (device array)."""
         data = self.matrix_values(elem_values).numpy().copy()
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n_dofs, self.n_dofs))
+        # copies of the pattern: SciPy may edit a matrix's index arrays in place (eliminate_zeros, sort)
+        return sp.csr_matrix((data, self.indices.copy(), self.indptr.copy()), shape=(self.n_dofs, self.n_dofs))
 
     def vector(self, elem_values: wp.array) -> np.ndarray:
         """Assembled dof vector on the host from element vectors (ne*nd values)."""

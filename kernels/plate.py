@@ -1,0 +1,255 @@
+"""Plate element kernels: Bogner-Fox-Schmit bending + bilinear membrane on rectangles.
+
+Element dofs, per corner k (counter-clockwise, see shape.py): (w, w_x, w_y, w_xy, u, v),
+local index 6 k + f.  Each dof has a scalar shape function psi: the BFS function of
+(corner, dof) for f < 4, the bilinear function of the corner for u and v.
+
+Isotropic Kirchhoff plate, curvature kappa = -(w_xx, w_yy, 2 w_xy), membrane strain
+eps = (u_x, v_y, u_y + v_x):
+
+    K  = int B_b^T D_b B_b + B_m^T A B_m          D_b = D [[1, nu, 0], [nu, 1, 0], [0, 0, (1-nu)/2]]
+    Kg = int grad(w)^T [[Nx, Nxy], [Nxy, Ny]] grad(w)       (geometric stiffness for given N)
+    Ms = int rho h psi_i psi_j (all dof pairs; the mass matrix keeps the pairs of the same direction)
+    fT = int B_m^T N_T (1, 1, 0) + B_b^T M_T (1, 1, 0)
+         N_T = E alpha h (T0 - T_ref) / (1 - nu),  M_T = E alpha h^3 T1 / (12 (1 - nu))
+
+so a free plate takes the curvature -w_xx = -w_yy = alpha T1 (hot top face convex).
+Integrals by 4 x 4 Gauss points (exact for every product above on rectangles).
+"""
+import warp as wp
+
+from . import shape
+
+wp.set_module_options({"enable_backward": False})
+
+vec24d = wp.types.vector(length=24, dtype=wp.float64)
+
+
+@wp.struct
+class PlateProps:
+    a: wp.float64        # element size along x [m]
+    b: wp.float64        # element size along y [m]
+    h: wp.float64        # thickness [m]
+    rho: wp.float64      # density [kg/m^3]
+    E: wp.float64        # Young's modulus [Pa]
+    nu: wp.float64       # Poisson's ratio [-]
+    alpha: wp.float64    # expansion [1/K]
+    T_ref: wp.float64    # stress-free temperature [K]
+
+
+@wp.func
+def psi_all(s: wp.float64, t: wp.float64, a: wp.float64, b: wp.float64):
+    """Values, x- and y-derivatives and xx, yy, xy second derivatives of the 24 dof shape functions."""
+    v = vec24d()
+    dx = vec24d()
+    dy = vec24d()
+    dxx = vec24d()
+    dyy = vec24d()
+    dxy = vec24d()
+    for k in range(4):
+        ix = shape.corner_x(k)
+        iy = shape.corner_y(k)
+        for d in range(4):
+            ex = d % 2
+            ey = d / 2
+            hx = shape.hermite(s, a, ix, ex)
+            hy = shape.hermite(t, b, iy, ey)
+            hxs = shape.hermite_ds(s, a, ix, ex) / a
+            hyt = shape.hermite_ds(t, b, iy, ey) / b
+            i = 6 * k + d
+            v[i] = hx * hy
+            dx[i] = hxs * hy
+            dy[i] = hx * hyt
+            dxx[i] = shape.hermite_dss(s, a, ix, ex) / (a * a) * hy
+            dyy[i] = hx * shape.hermite_dss(t, b, iy, ey) / (b * b)
+            dxy[i] = hxs * hyt
+        n = shape.bilinear(s, t, k)
+        nx = shape.bilinear_ds(s, t, k) / a
+        ny = shape.bilinear_dt(s, t, k) / b
+        for f in range(4, 6):
+            i = 6 * k + f
+            v[i] = n
+            dx[i] = nx
+            dy[i] = ny
+    return v, dx, dy, dxx, dyy, dxy
+
+
+@wp.func
+def is_bending(i: int) -> bool:
+    return (i % 6) < 4
+
+
+@wp.kernel
+def constant_kernel(
+    qp: wp.array2d(dtype=wp.float64),
+    qw: wp.array(dtype=wp.float64),
+    origin: wp.array2d(dtype=wp.float64),
+    p: PlateProps,
+    K: wp.array3d(dtype=wp.float64),
+    Ms: wp.array3d(dtype=wp.float64),
+    moments: wp.array3d(dtype=wp.float64),
+):
+    """Stiffness K, scalar mass Ms and the first shape moments int rho h psi_i (1, x, y) (plate axes)."""
+    e = wp.tid()
+    D = p.E * p.h * p.h * p.h / (wp.float64(12.0) * (wp.float64(1.0) - p.nu * p.nu))
+    A11 = p.E * p.h / (wp.float64(1.0) - p.nu * p.nu)
+    A12 = p.nu * A11
+    A33 = p.E * p.h / (wp.float64(2.0) * (wp.float64(1.0) + p.nu))
+    rh = p.rho * p.h
+    area = p.a * p.b
+    for i in range(24):
+        for c in range(3):
+            moments[e, c, i] = wp.float64(0.0)
+        for j in range(24):
+            K[e, i, j] = wp.float64(0.0)
+            Ms[e, i, j] = wp.float64(0.0)
+    for q in range(qp.shape[0]):
+        s = qp[q, 0]
+        t = qp[q, 1]
+        w = qw[q] * area
+        x = origin[e, 0] + p.a * s
+        y = origin[e, 1] + p.b * t
+        v, dx, dy, dxx, dyy, dxy = psi_all(s, t, p.a, p.b)
+        for i in range(24):
+            moments[e, 0, i] = moments[e, 0, i] + w * rh * v[i]
+            moments[e, 1, i] = moments[e, 1, i] + w * rh * x * v[i]
+            moments[e, 2, i] = moments[e, 2, i] + w * rh * y * v[i]
+            fi = i % 6
+            for j in range(24):
+                fj = j % 6
+                Ms[e, i, j] = Ms[e, i, j] + w * rh * v[i] * v[j]
+                kij = wp.float64(0.0)
+                if fi < 4 and fj < 4:
+                    kij = D * (dxx[i] * dxx[j] + dyy[i] * dyy[j] + p.nu * (dxx[i] * dyy[j] + dyy[i] * dxx[j])
+                               + wp.float64(2.0) * (wp.float64(1.0) - p.nu) * dxy[i] * dxy[j])
+                elif fi == 4 and fj == 4:
+                    kij = A11 * dx[i] * dx[j] + A33 * dy[i] * dy[j]
+                elif fi == 4 and fj == 5:
+                    kij = A12 * dx[i] * dy[j] + A33 * dy[i] * dx[j]
+                elif fi == 5 and fj == 4:
+                    kij = A12 * dy[i] * dx[j] + A33 * dx[i] * dy[j]
+                elif fi == 5 and fj == 5:
+                    kij = A11 * dy[i] * dy[j] + A33 * dx[i] * dx[j]
+                K[e, i, j] = K[e, i, j] + w * kij
+
+
+@wp.kernel
+def geometric_kernel(
+    qp: wp.array2d(dtype=wp.float64),
+    qw: wp.array(dtype=wp.float64),
+    N: wp.array3d(dtype=wp.float64),
+    p: PlateProps,
+    Kg: wp.array3d(dtype=wp.float64),
+):
+    """Geometric stiffness of the bending dofs for the stress resultants N[e, q, (Nx, Ny, Nxy)] [N/m]."""
+    e = wp.tid()
+    area = p.a * p.b
+    for i in range(24):
+        for j in range(24):
+            Kg[e, i, j] = wp.float64(0.0)
+    for q in range(qp.shape[0]):
+        s = qp[q, 0]
+        t = qp[q, 1]
+        w = qw[q] * area
+        nx = N[e, q, 0]
+        ny = N[e, q, 1]
+        nxy = N[e, q, 2]
+        v, dx, dy, dxx, dyy, dxy = psi_all(s, t, p.a, p.b)
+        for i in range(24):
+            if is_bending(i):
+                for j in range(24):
+                    if is_bending(j):
+                        Kg[e, i, j] = Kg[e, i, j] + w * (nx * dx[i] * dx[j] + ny * dy[i] * dy[j]
+                                                         + nxy * (dx[i] * dy[j] + dy[i] * dx[j]))
+
+
+@wp.kernel
+def thermal_load_kernel(
+    conn: wp.array2d(dtype=wp.int32),
+    T: wp.array(dtype=wp.float64),
+    qp: wp.array2d(dtype=wp.float64),
+    qw: wp.array(dtype=wp.float64),
+    p: PlateProps,
+    f: wp.array2d(dtype=wp.float64),
+    NT: wp.array2d(dtype=wp.float64),
+):
+    """Thermal load vector from the bilinear T0/T1 field (interleaved nodal dofs), and N_T at the points."""
+    e = wp.tid()
+    area = p.a * p.b
+    cN = p.E * p.alpha * p.h / (wp.float64(1.0) - p.nu)
+    cM = p.E * p.alpha * p.h * p.h * p.h / (wp.float64(12.0) * (wp.float64(1.0) - p.nu))
+    for i in range(24):
+        f[e, i] = wp.float64(0.0)
+    for q in range(qp.shape[0]):
+        s = qp[q, 0]
+        t = qp[q, 1]
+        w = qw[q] * area
+        T0 = wp.float64(0.0)
+        T1 = wp.float64(0.0)
+        for k in range(4):
+            nk = shape.bilinear(s, t, k)
+            T0 += nk * T[2 * conn[e, k]]
+            T1 += nk * T[2 * conn[e, k] + 1]
+        nt = cN * (T0 - p.T_ref)
+        mt = cM * T1
+        NT[e, q] = nt
+        v, dx, dy, dxx, dyy, dxy = psi_all(s, t, p.a, p.b)
+        for i in range(24):
+            fi = i % 6
+            if fi < 4:
+                f[e, i] = f[e, i] - w * mt * (dxx[i] + dyy[i])
+            elif fi == 4:
+                f[e, i] = f[e, i] + w * nt * dx[i]
+            else:
+                f[e, i] = f[e, i] + w * nt * dy[i]
+
+
+@wp.kernel
+def membrane_resultants_kernel(
+    conn: wp.array2d(dtype=wp.int32),
+    U: wp.array(dtype=wp.float64),
+    NT: wp.array2d(dtype=wp.float64),
+    qp: wp.array2d(dtype=wp.float64),
+    p: PlateProps,
+    N: wp.array3d(dtype=wp.float64),
+):
+    """In-plane stress resultants N = A eps(u, v) - N_T (1, 1, 0) [N/m] at the points; U the nodal
+    structural dofs (6 per node), NT[e, q] the thermal resultant (zeros when thermal strain is off)."""
+    e = wp.tid()
+    A11 = p.E * p.h / (wp.float64(1.0) - p.nu * p.nu)
+    A12 = p.nu * A11
+    A33 = p.E * p.h / (wp.float64(2.0) * (wp.float64(1.0) + p.nu))
+    for q in range(qp.shape[0]):
+        s = qp[q, 0]
+        t = qp[q, 1]
+        ux = wp.float64(0.0)
+        uy = wp.float64(0.0)
+        vx = wp.float64(0.0)
+        vy = wp.float64(0.0)
+        for k in range(4):
+            n = conn[e, k]
+            gx = shape.bilinear_ds(s, t, k) / p.a
+            gy = shape.bilinear_dt(s, t, k) / p.b
+            ux += gx * U[6 * n + 4]
+            uy += gy * U[6 * n + 4]
+            vx += gx * U[6 * n + 5]
+            vy += gy * U[6 * n + 5]
+        N[e, q, 0] = A11 * ux + A12 * vy - NT[e, q]
+        N[e, q, 1] = A12 * ux + A11 * vy - NT[e, q]
+        N[e, q, 2] = A33 * (uy + vx)
+
+
+def launch_constant(qp, qw, origin, props, K, Ms, moments, device):
+    wp.launch(constant_kernel, dim=K.shape[0], inputs=[qp, qw, origin, props, K, Ms, moments], device=device)
+
+
+def launch_geometric(qp, qw, N, props, Kg, device):
+    wp.launch(geometric_kernel, dim=Kg.shape[0], inputs=[qp, qw, N, props, Kg], device=device)
+
+
+def launch_thermal_load(conn, T, qp, qw, props, f, NT, device):
+    wp.launch(thermal_load_kernel, dim=conn.shape[0], inputs=[conn, T, qp, qw, props, f, NT], device=device)
+
+
+def launch_membrane_resultants(conn, U, NT, qp, props, N, device):
+    wp.launch(membrane_resultants_kernel, dim=conn.shape[0], inputs=[conn, U, NT, qp, props, N], device=device)

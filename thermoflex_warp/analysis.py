@@ -1,0 +1,38 @@
+"""Modal analysis: each plate clamped at its root, and the free-floating satellite."""
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .structure import Structure
+from .warp_setup import resolve_device
+
+
+def _lowest(K, M, count, shift):
+    n = K.shape[0]
+    k = min(count, n - 2)
+    if n <= 600:
+        from scipy.linalg import eigh
+        lam = eigh(K.toarray(), M.toarray(), eigvals_only=True)
+        return np.sort(lam)[:k]
+    lam = spla.eigsh(K.tocsc(), k=k, M=M.tocsc(), sigma=shift, which="LM", return_eigenvectors=False)
+    return np.sort(lam)
+
+
+def free_floating_frequencies(structure: Structure, count=6):
+    """Elastic natural frequencies [Hz] of the unconstrained satellite at rest (rigid zeros left out)."""
+    M = structure.mass_matrix(np.eye(3), np.zeros(structure.nf))
+    K = sp.block_diag([sp.csr_matrix((6, 6)), structure.K_ff], format="csr")
+    lam = _lowest(K, M, count + 6, -1.0)
+    scale = max(abs(lam).max(), 1e-300)
+    elastic = lam[lam > 1e-9 * scale]
+    return (np.sqrt(elastic) / (2 * np.pi))[:count]
+
+
+def modes(case, count=6, device=None):
+    """{'plate_clamped_hz': [[...] per plate], 'free_floating_hz': [...]} natural frequencies [Hz]."""
+    from .config import load_case
+    case = load_case(case)
+    device = resolve_device(device or "cpu")
+    st = Structure(case, device)
+    clamped = [b.fe.clamped_modes(count)[0].tolist() for b in st.bodies]
+    return {"plate_clamped_hz": clamped, "free_floating_hz": free_floating_frequencies(st, count).tolist()}

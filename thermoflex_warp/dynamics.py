@@ -1,0 +1,242 @@
+"""Second-order generalised-alpha (Chung & Hulbert 1993) on the floating-frame equations,
+with a rotation-vector (Lie-group) update of the hub attitude (Bruels & Cardona 2010).
+
+    alpha_m = (2 rho - 1)/(rho + 1), alpha_f = rho/(rho + 1), gamma = 1/2 - alpha_m + alpha_f,
+    beta = (1 - alpha_m + alpha_f)^2 / 4
+    x_{n+1} = x_n + h v_n + h^2 ((1/2 - beta) a_n + beta a_{n+1}),  v_{n+1} = v_n + h ((1 - gamma) a_n + gamma a_{n+1})
+    A_{n+1} = A_n exp(skew(dtheta)),  dtheta = h w_n + h^2 ((1/2 - beta) w'_n + beta w'_{n+1})
+    balance:  M(x_{n+1-af}) a_{n+1-am} = Q(t_{n+1-af}, x_{n+1-af}, v_{n+1-af})
+
+with the intermediate attitude A_n exp((1 - alpha_f) skew(dtheta)) on the geodesic, so the
+attitude stays a rotation (the quaternion unit) by construction.  The loads act at
+t_n + h/(1 + rho_inf), the same instant as the thermal scheme's.  Newton iterations on the
+accelerations use the tangent (1 - am) M + (1 - af)(gamma h C_t + beta h^2 K_t), with the
+elastic block factorised once per step and the six rigid unknowns through a bordered
+Schur complement.
+"""
+from dataclasses import dataclass, replace
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .attitude import matrix_to_rotvec, rotvec_to_matrix
+from .flexbody import skew
+from .integrator import ConvergenceError
+
+
+@dataclass(frozen=True)
+class SecondOrderAlpha:
+    rho_inf: float = 0.6
+
+    @property
+    def alpha_m(self):
+        return (2.0 * self.rho_inf - 1.0) / (self.rho_inf + 1.0)
+
+    @property
+    def alpha_f(self):
+        return self.rho_inf / (self.rho_inf + 1.0)
+
+    @property
+    def gamma(self):
+        return 0.5 - self.alpha_m + self.alpha_f
+
+    @property
+    def beta(self):
+        return 0.25 * (1.0 - self.alpha_m + self.alpha_f) ** 2
+
+
+@dataclass
+class MechState:
+    """Everything the structural integrator carries (true accelerations: Chung-Hulbert form)."""
+
+    t: float
+    R: np.ndarray
+    Rd: np.ndarray
+    Rdd: np.ndarray
+    A: np.ndarray
+    w: np.ndarray
+    wd: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+    def copy(self):
+        return replace(self, **{k: np.array(getattr(self, k)) for k in
+                                ("R", "Rd", "Rdd", "A", "w", "wd", "q", "qd", "qdd")})
+
+
+class StructuralStepper:
+    """Time stepping of a :class:`~thermoflex_warp.structure.Structure`.
+
+    ``attitude`` is "free", "controlled" (``torque(t, A, w) -> tau``) or "prescribed"
+    (``profile(t) -> (A, w, w')``; the hub centre is then held at the origin).
+    ``f_ext(t, state) -> elastic load`` and ``kg_thermal(t, state) -> Kg`` add thermal effects.
+    """
+
+    def __init__(self, structure, scheme: SecondOrderAlpha, mode="free", profile=None, torque=None,
+                 torque_gains=(0.0, 0.0), f_ext=None, kg_thermal=None, tol=1e-8, max_iter=30):
+        self.st = structure
+        self.scheme = scheme
+        self.mode = mode
+        self.profile = profile
+        self.torque = torque
+        self.kp, self.kd = torque_gains
+        self.f_ext = f_ext
+        self.kg_thermal = kg_thermal
+        self.tol, self.max_iter = tol, max_iter
+        self.nr = 0 if mode == "prescribed" else 6
+
+    # ------------------------------------------------------------------ initial state
+    def initial_state(self, A0, w0, q0=None, qd0=None):
+        st = self.st
+        q = np.zeros(st.nf) if q0 is None else np.array(q0, float)
+        qd = np.zeros(st.nf) if qd0 is None else np.array(qd0, float)
+        if self.mode == "prescribed":
+            A, w, wd = self.profile(0.0)
+            R = np.zeros(3)
+            Rd = np.zeros(3)
+        else:
+            A, w, wd = np.array(A0, float), np.array(w0, float), np.zeros(3)
+            _, S, _, _, Sb = st.state_terms(q)
+            R = -A @ S / st.mass                                   # system centre of mass at the origin
+            Rd = -A @ (np.cross(w, S) + Sb @ qd) / st.mass         # and at rest
+        s = MechState(0.0, R, Rd, np.zeros(3), A, w, wd, q, qd, np.zeros(st.nf))
+        a = self._solve_accelerations(s)
+        if self.mode != "prescribed":
+            s.Rdd, s.wd = a[:3], a[3:6]
+        s.qdd = a[self.nr:]
+        return s
+
+    def _solve_accelerations(self, s):
+        M, Q = self._mass_and_forces(s, s.t, s.Rdd, s.wd)[:2]
+        return spla.spsolve(M.tocsc(), Q)
+
+    # ------------------------------------------------------------------ equations
+    def _mass_and_forces(self, s, t, Rdd, wd):
+        st = self.st
+        Bs, S, I, Mwf, Sb = st.state_terms(s.q)
+        Kg = st.geometric_stiffness(s.A, Rdd, s.w, wd)
+        if self.kg_thermal is not None:
+            Kt = self.kg_thermal(t, s)
+            if Kt is not None:
+                Kg = Kt if Kg is None else Kg + Kt
+        fext = self.f_ext(t, s) if self.f_ext is not None else None
+        Qf = st.elastic_forces(s.w, s.q, s.qd, Bs, Kg, fext)
+        if self.mode == "prescribed":
+            Qf = Qf - Mwf.T @ wd - Sb.T @ (s.A.T @ Rdd)
+            return st.M_ff, Qf
+        tau = self.torque(t, s.A, s.w) if self.torque is not None else None
+        QR, Qw = st.rigid_forces(s.A, s.w, s.q, s.qd, Bs, S, I, Sb, tau)
+        Mrr, Mrf = st.rigid_block(s.A, S, I, Mwf, Sb)
+        M = sp.bmat([[sp.csr_matrix(Mrr), sp.csr_matrix(Mrf)], [sp.csr_matrix(Mrf.T), st.M_ff]], format="csr")
+        return M, np.concatenate([QR, Qw, Qf]), (Mrr, Mrf, Kg, I)
+
+    # ------------------------------------------------------------------ one step
+    def step(self, s: MechState, h: float, step_index=None) -> tuple:
+        sc = self.scheme
+        am, af, g, b = sc.alpha_m, sc.alpha_f, sc.gamma, sc.beta
+        st = self.st
+        nr = self.nr
+        a_n = np.concatenate([s.Rdd, s.wd, s.qdd]) if nr else s.qdd.copy()
+        a1 = a_n.copy()
+        t_f = s.t + (1.0 - af) * h
+        lu = None
+        ref = max(float(np.max(np.abs(s.q))) if s.q.size else 0.0, 1e-9)
+        for it in range(1, self.max_iter + 1):
+            trial, mid = self._states(s, a_n, a1, h, t_f)
+            a_m = (1.0 - am) * a1 + am * a_n
+            if nr:
+                M, Q, (Mrr, Mrf, Kg, I) = self._mass_and_forces(mid, t_f, a_m[:3], a_m[3:6])
+            else:
+                M, Q = self._mass_and_forces(mid, t_f, np.zeros(3), mid.wd)
+                Kg = None
+            r = M @ a_m - Q
+            if not np.all(np.isfinite(r)):
+                raise ConvergenceError(f"structural residual is not finite at t = {t_f:.6g} s (step {step_index})",
+                                       t=t_f, step=step_index, quantity="structural residual")
+            if lu is None:
+                lu = self._factor(mid, Kg, h, nr, (Mrr, Mrf, I) if nr else None)
+            da = -lu(r)
+            a1 = a1 + da
+            dq = b * h * h * np.abs(da[nr:])
+            change = float(dq.max()) if dq.size else 0.0
+            if nr:
+                change = max(change, b * h * h * float(np.abs(da[3:6]).max()) * self._length)
+            if change <= self.tol * max(ref, float(np.max(np.abs(trial.q))) if trial.q.size else 0.0, 1e-9):
+                trial, _ = self._states(s, a_n, a1, h, t_f)
+                return trial, it
+        raise ConvergenceError(
+            f"structural Newton did not converge at t = {s.t + h:.6g} s (step {step_index}): last displacement "
+            f"correction {change:.3e} m after {self.max_iter} iterations; reduce solver.dt",
+            t=s.t + h, step=step_index, quantity="displacement correction")
+
+    @property
+    def _length(self):
+        return max(max(m.length for m in self.st.meshes), 1.0)
+
+    def _states(self, s, a_n, a1, h, t_f):
+        sc = self.scheme
+        af, g, b = sc.alpha_f, sc.gamma, sc.beta
+        nr = self.nr
+        qdd1 = a1[nr:]
+        q1 = s.q + h * s.qd + h * h * ((0.5 - b) * s.qdd + b * qdd1)
+        qd1 = s.qd + h * ((1.0 - g) * s.qdd + g * qdd1)
+        t1 = s.t + h
+        if nr:
+            Rdd1, wd1 = a1[:3], a1[3:6]
+            R1 = s.R + h * s.Rd + h * h * ((0.5 - b) * s.Rdd + b * Rdd1)
+            Rd1 = s.Rd + h * ((1.0 - g) * s.Rdd + g * Rdd1)
+            dth = h * s.w + h * h * ((0.5 - b) * s.wd + b * wd1)
+            A1 = s.A @ rotvec_to_matrix(dth)
+            w1 = s.w + h * ((1.0 - g) * s.wd + g * wd1)
+            Af = s.A @ rotvec_to_matrix((1.0 - af) * dth)
+            mid = MechState(t_f, (1 - af) * R1 + af * s.R, (1 - af) * Rd1 + af * s.Rd, None, Af,
+                            (1 - af) * w1 + af * s.w, None, (1 - af) * q1 + af * s.q, (1 - af) * qd1 + af * s.qd, None)
+            trial = MechState(t1, R1, Rd1, Rdd1.copy(), A1, w1, wd1.copy(), q1, qd1, qdd1.copy())
+        else:
+            A1, w1, wd1 = self.profile(t1)
+            Af, wf, wdf = self.profile(t_f)
+            mid = MechState(t_f, np.zeros(3), np.zeros(3), None, Af, wf, wdf,
+                            (1 - af) * q1 + af * s.q, (1 - af) * qd1 + af * s.qd, None)
+            trial = MechState(t1, np.zeros(3), np.zeros(3), np.zeros(3), A1, w1, wd1, q1, qd1, qdd1.copy())
+        return trial, mid
+
+    def _factor(self, mid, Kg, h, nr, rigid):
+        sc = self.scheme
+        am, af, g, b = sc.alpha_m, sc.alpha_f, sc.gamma, sc.beta
+        st = self.st
+        Kt = st.K_ff + st.centrifugal_stiffness(mid.w)
+        if Kg is not None:
+            Kt = Kt + Kg
+        Ct = st.D_ff + st.coriolis_matrix(mid.w)
+        Jff = ((1.0 - am) * st.M_ff + (1.0 - af) * (g * h * Ct + b * h * h * Kt)).tocsc()
+        lu_ff = spla.splu(Jff)
+        if not nr:
+            return lu_ff.solve
+        Mrr, Mrf, I = rigid
+        Jrr = (1.0 - am) * Mrr
+        w = mid.w
+        gyro = skew(w) @ I - skew(I @ w)
+        Jrr[3:, 3:] += (1.0 - af) * (g * h * (gyro + self.kd * np.eye(3)) + b * h * h * self.kp * np.eye(3))
+        Jrf = (1.0 - am) * Mrf
+        Y = lu_ff.solve(np.ascontiguousarray(Jrf.T))          # Jff^-1 Jfr
+        Schur = Jrr - Jrf @ Y
+        Sinv = np.linalg.inv(Schur)
+
+        def solve(r):
+            rr, rf = r[:nr], r[nr:]
+            zf = lu_ff.solve(rf)
+            xr = Sinv @ (rr - Jrf @ zf)
+            xf = zf - Y @ xr
+            return np.concatenate([xr, xf])
+        return solve
+
+
+def pd_torque(target, kp, kd):
+    """tau = -kp log(A_t^T A) - kd (w - R_err^T w_t) for a target t -> (A_t, w_t)."""
+    def torque(t, A, w):
+        At, wt = target(t)
+        Rerr = At.T @ A
+        return -kp * matrix_to_rotvec(Rerr) - kd * (w - Rerr.T @ wt)
+    return torque

@@ -1,0 +1,136 @@
+"""Floating-frame inertia of one flexible plate: the shape integrals (invariants) in plate axes.
+
+A plate point sits, in hub axes, at ``u_bar = r_root + C (x0 + N q)`` with x0 = (x, y, 0)
+its undeformed position in plate axes P, C = C_BP, N the 3 x nf shape matrix of the free
+dofs (u, v from the membrane, w from the BFS element) and q the elastic coordinates.
+With rho_P = C^T r_root + x0 + N q the position in plate axes, every inertia term of the
+floating-frame equations (Shabana, Dynamics of Multibody Systems, ch. 5) follows from
+
+    S_ij = int rho N_i^T N_j            (nf x nf, sparse, i, j in {x, y, z})
+    B_ij(q) = int rho N_i^T rho_P,j = B0_ij + S_ij q      (nf vectors)
+    m, s0 = int rho x0, J0 = int rho x0 x0^T               (rigid, undeformed)
+
+e.g. the centrifugal force ``sum_ij W_ij B_ij`` with W = skew(w_P)^2, the Coriolis force
+``2 sum_ij skew(w_P)_ij S_ij q'``, the rotation-elastic coupling
+``(int rho skew(rho_P) N)_a = sum_bc eps_abc B_cb`` and the second moment
+``int rho rho_P rho_P^T``.  All are exact for the discretised plate (consistent mass).
+"""
+import numpy as np
+import scipy.sparse as sp
+
+EPS = np.zeros((3, 3, 3))
+EPS[0, 1, 2] = EPS[1, 2, 0] = EPS[2, 0, 1] = 1.0
+EPS[0, 2, 1] = EPS[2, 1, 0] = EPS[1, 0, 2] = -1.0
+
+
+def skew(v):
+    x, y, z = v
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+class FlexiblePlate:
+    """Invariants of one plate restricted to its free (unclamped) dofs."""
+
+    def __init__(self, fe, length: float, width: float):
+        self.fe = fe
+        self.C = np.asarray(fe.C_BP, dtype=float)
+        self.root = np.asarray(fe.root, dtype=float)
+        self.rP = self.C.T @ self.root
+        f = fe.free
+        self.nf = f.size
+        dirs = fe.direction[f]
+        Ms = fe.reduce(fe.Ms).tocsr()
+        masks = [sp.diags((dirs == i).astype(float)) for i in range(3)]
+        self.S = [[(masks[i] @ Ms @ masks[j]).tocsr() for j in range(3)] for i in range(3)]
+        for row in self.S:
+            for m in row:
+                m.eliminate_zeros()
+        mom = fe.moments[:, f]
+        self.Sbar = np.stack([mom[0] * (dirs == i) for i in range(3)])      # int rho N_i
+        xm = np.stack([mom[1] * (dirs == i) for i in range(3)])             # int rho x N_i
+        ym = np.stack([mom[2] * (dirs == i) for i in range(3)])             # int rho y N_i
+        self.B0 = np.zeros((3, 3, self.nf))
+        for i in range(3):
+            for j in range(3):
+                self.B0[i, j] = self.Sbar[i] * self.rP[j]
+            self.B0[i, 0] += xm[i]
+            self.B0[i, 1] += ym[i]
+        self.M = fe.reduce(fe.M).tocsr()
+        self.K = fe.reduce(fe.K).tocsr()
+        L, W = float(length), float(width)
+        self.mass = fe.mass
+        self.s0 = self.mass * np.array([0.5 * L, 0.0, 0.0])
+        self.J0 = self.mass * np.diag([L * L / 3.0, W * W / 12.0, 0.0])
+        rP = self.rP
+        self.J00 = self.mass * np.outer(rP, rP) + np.outer(rP, self.s0) + np.outer(self.s0, rP) + self.J0
+
+    # ------------------------------------------------------------------ invariants at q
+    def B(self, q):
+        """B_ij(q), shape (3, 3, nf)."""
+        out = self.B0.copy()
+        for i in range(3):
+            for j in range(3):
+                if self.S[i][j].nnz:
+                    out[i, j] += self.S[i][j] @ q
+        return out
+
+    def first_moment(self, q):
+        """int rho u_bar [kg m], hub axes."""
+        return self.mass * self.root + self.C @ (self.s0 + self.Sbar @ q)
+
+    def second_moment_P(self, q, B=None):
+        """int rho rho_P rho_P^T [kg m^2], plate axes."""
+        B = self.B(q) if B is None else B
+        P = np.einsum("jik,k->ij", self.B0, q)      # P_ij = int rho rho0_i (N q)_j = q . B0_ji
+        Q = np.array([[q @ (self.S[i][j] @ q) if self.S[i][j].nnz else 0.0 for j in range(3)] for i in range(3)])
+        return self.J00 + P + P.T + Q
+
+    def inertia(self, q, B=None):
+        """Inertia about the hub origin [kg m^2], hub axes."""
+        J = self.second_moment_P(q, B)
+        return self.C @ (np.trace(J) * np.eye(3) - J) @ self.C.T
+
+    def rotation_coupling(self, B):
+        """int rho skew(u_bar) N_bar, shape (3, nf), hub axes (the M_wf block)."""
+        MP = np.einsum("abc,cbk->ak", EPS, B)
+        return self.C @ MP
+
+    def translation_coupling(self):
+        """int rho N_bar, shape (3, nf), hub axes (the M_Rf block, times A)."""
+        return self.C @ self.Sbar
+
+    def centrifugal(self, omega, B):
+        """int rho N_bar^T w x (w x u_bar), shape (nf,) [N]."""
+        wP = self.C.T @ omega
+        W = np.outer(wP, wP) - (wP @ wP) * np.eye(3)
+        return np.einsum("ij,ijk->k", W, B)
+
+    def coriolis(self, omega, qd):
+        """2 int rho N_bar^T w x (N_bar q'), shape (nf,) [N]."""
+        wt = skew(self.C.T @ omega)
+        out = np.zeros(self.nf)
+        for i in range(3):
+            for j in range(3):
+                if wt[i, j] != 0.0 and self.S[i][j].nnz:
+                    out += 2.0 * wt[i, j] * (self.S[i][j] @ qd)
+        return out
+
+    def coriolis_matrix(self, omega):
+        """d(coriolis)/dq' (sparse nf x nf, skew-symmetric)."""
+        wt = skew(self.C.T @ omega)
+        G = sp.csr_matrix((self.nf, self.nf))
+        for i in range(3):
+            for j in range(3):
+                if wt[i, j] != 0.0 and self.S[i][j].nnz:
+                    G = G + 2.0 * wt[i, j] * self.S[i][j]
+        return G.tocsr()
+
+    def gyroscopic_moment(self, omega, qd, B):
+        """2 int rho u_bar x (w x N_bar q') [N m], hub axes."""
+        wP = self.C.T @ omega
+        G = np.einsum("k,ijk->ij", qd, B)     # G_ij = int rho (N q')_i rho_P,j
+        return self.C @ (2.0 * (np.trace(G) * wP - G @ wP))
+
+    def euler_force(self, B):
+        """d/d(w') of int rho N_bar^T (w' x u_bar): (nf, 3) = rotation_coupling^T (mass symmetry)."""
+        return self.rotation_coupling(B).T

@@ -1,0 +1,119 @@
+"""Finite-element operators of one flexible plate (BFS bending + bilinear membrane).
+
+Assembled once per mesh by the Warp kernels of ``kernels/plate.py`` through a fixed
+pattern and gather (``assembly.FixedPattern``); the geometric stiffness and the thermal
+loads are re-assembled for new stress resultants or temperatures with the same pattern.
+
+Dof numbering: ``mesh.structural_element_dofs`` (6 per node: w, w_x, w_y, w_xy, u, v);
+``free`` lists the dofs off the clamped root (all six dofs of the root nodes are zero:
+w = w_x = 0 on x = 0, so also w_y = w_xy = 0 there; u = v = 0).
+"""
+import numpy as np
+import scipy.sparse as sp
+import warp as wp
+
+from .assembly import FixedPattern
+from .kernels import plate as kp
+from .mesh import PlateMesh
+
+#: direction (plate axes, 0 = x, 1 = y, 2 = z) of each of the six nodal dofs
+DOF_DIRECTION = np.array([2, 2, 2, 2, 0, 1])
+
+
+class PlateFE:
+    """Constant operators of one plate: K (stiffness), M (mass), scalar mass Ms, shape moments."""
+
+    def __init__(self, mesh: PlateMesh, plate, material, device="cpu"):
+        self.device = device
+        self.mesh = PlateMesh(mesh.length, mesh.width, mesh.nx, mesh.ny, 4, mesh.root, mesh.C_BP)
+        m = self.mesh
+        self.C_BP = m.C_BP
+        self.root = np.asarray(m.root, dtype=float)
+        p = kp.PlateProps()
+        p.a, p.b, p.h = m.a, m.b, float(plate.thickness)
+        p.rho, p.E, p.nu = float(material.density), float(material.youngs_modulus), float(material.poisson_ratio)
+        p.alpha, p.T_ref = float(material.expansion), float(material.reference_temperature)
+        self.props = p
+        self.h, self.rho = p.h, p.rho
+        self.E, self.nu, self.alpha = p.E, p.nu, p.alpha
+        self.D = p.E * p.h ** 3 / (12 * (1 - p.nu ** 2))
+        st, w = m.quadrature
+        self.qp = wp.array(st, dtype=wp.float64, device=device)
+        self.qw = wp.array(w, dtype=wp.float64, device=device)
+        self.nq = st.shape[0]
+        self.conn = wp.array(m.connectivity, dtype=wp.int32, device=device)
+        self.n = m.n_structural_dofs
+        self.pattern = FixedPattern(m.structural_element_dofs, self.n, device=device)
+        ne = m.n_elements
+        Ke = wp.zeros((ne, 24, 24), dtype=wp.float64, device=device)
+        Me = wp.zeros((ne, 24, 24), dtype=wp.float64, device=device)
+        mom = wp.zeros((ne, 3, 24), dtype=wp.float64, device=device)
+        origin = wp.array(m.element_origin, dtype=wp.float64, device=device)
+        kp.launch_constant(self.qp, self.qw, origin, p, Ke, Me, mom, device)
+        self.K = self.pattern.matrix(Ke)
+        self.Ms = self.pattern.matrix(Me)
+        momh = mom.numpy()
+        dofs = m.structural_element_dofs
+        #: int rho h psi_i * (1, x, y) over the plate, shape (3, n)
+        self.moments = np.stack([np.bincount(dofs.ravel(), weights=momh[:, c, :].ravel(), minlength=self.n)
+                                 for c in range(3)])
+        self.direction = np.tile(DOF_DIRECTION, m.n_nodes)
+        same = self.direction[self.Ms.indices] == np.repeat(self.direction, np.diff(self.Ms.indptr))
+        self.M = sp.csr_matrix((self.Ms.data * same, self.Ms.indices.copy(), self.Ms.indptr.copy()), shape=self.Ms.shape)
+        self.M.eliminate_zeros()
+        root = np.zeros(m.n_nodes, dtype=bool)
+        root[m.root_nodes] = True
+        self.free = np.flatnonzero(~np.repeat(root, 6))
+        self._Kg = wp.zeros((ne, 24, 24), dtype=wp.float64, device=device)
+        self._fT = wp.zeros((ne, 24), dtype=wp.float64, device=device)
+        self.NT = wp.zeros((ne, self.nq), dtype=wp.float64, device=device)
+        self._N = wp.zeros((ne, self.nq, 3), dtype=wp.float64, device=device)
+        self._U = wp.zeros(self.n, dtype=wp.float64, device=device)
+        self._T = wp.zeros(m.n_thermal_dofs, dtype=wp.float64, device=device)
+
+    @property
+    def mass(self) -> float:
+        """Plate mass [kg]."""
+        return self.rho * self.h * self.mesh.area
+
+    def reduce(self, A):
+        """Restrict a full-dof matrix to the free dofs."""
+        return A[self.free][:, self.free]
+
+    def geometric_stiffness(self, N) -> sp.csr_matrix:
+        """Kg for stress resultants N (device or host array (ne, nq, 3) [N/m])."""
+        if not isinstance(N, wp.array):
+            N = wp.array(np.ascontiguousarray(N, dtype=np.float64), dtype=wp.float64, device=self.device)
+        kp.launch_geometric(self.qp, self.qw, N, self.props, self._Kg, self.device)
+        return self.pattern.matrix(self._Kg)
+
+    def thermal_load(self, T: np.ndarray) -> np.ndarray:
+        """Nodal load vector [N, N m] of the thermal resultants of the (T0, T1) field; also sets self.NT."""
+        self._T.assign(np.ascontiguousarray(T, dtype=np.float64))
+        kp.launch_thermal_load(self.conn, self._T, self.qp, self.qw, self.props, self._fT, self.NT, self.device)
+        return self.pattern.vector(self._fT)
+
+    def membrane_resultants(self, U: np.ndarray, thermal=True) -> wp.array:
+        """N = A eps(u, v) - N_T (1, 1, 0) at the points for nodal dofs U (full numbering); N_T from the
+        last thermal_load() call when ``thermal`` (else zero)."""
+        self._U.assign(np.ascontiguousarray(U, dtype=np.float64))
+        NT = self.NT if thermal else wp.zeros_like(self.NT)
+        kp.launch_membrane_resultants(self.conn, self._U, NT, self.qp, self.props, self._N, self.device)
+        return self._N
+
+    def clamped_modes(self, count=6):
+        """Natural frequencies [Hz] and mode shapes (full numbering) of the plate clamped at its root."""
+        import scipy.sparse.linalg as spla
+        K, M = self.reduce(self.K).tocsc(), self.reduce(self.M).tocsc()
+        k = min(count, K.shape[0] - 2)
+        if K.shape[0] <= 400:
+            from scipy.linalg import eigh
+            lam, vec = eigh(K.toarray(), M.toarray())
+            lam, vec = lam[:k], vec[:, :k]
+        else:
+            lam, vec = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM")
+            o = np.argsort(lam)
+            lam, vec = lam[o], vec[:, o]
+        full = np.zeros((self.n, k))
+        full[self.free] = vec
+        return np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi), full

@@ -1,0 +1,250 @@
+"""The satellite's structure: a rigid hub and flexible plates in the floating frame of reference.
+
+Unknowns (DESIGN.md section 2, Bodies): the hub position R [m, inertial axes of the
+free-falling frame that follows the centre of mass], the hub attitude A (angular velocity
+w in hub axes, rotation-vector update), and the elastic coordinates q of every plate's
+free dofs.  With u_bar the hub-axes position of a plate point, the equations are
+
+    m R''  - A S~ w' + A Sb q''                         = -A (w x (w x S) + 2 w x (Sb q'))
+    S~ A^T R'' + I w' + M_wf q''                         = tau - w x I w - sum 2 int rho u_bar x (w x N_bar q')
+    Sb^T A^T R'' + M_wf^T w' + M_ff q''                  = f_T - f_cf(w, q) - f_cor(w, q') - D q' - (K + Kg) q
+
+with S = int rho u_bar (first moment), Sb = int rho N_bar, I the inertia about the hub
+origin and M_wf = int rho skew(u_bar) N_bar, all functions of q (flexbody.py), and the
+geometric stiffness Kg of section 'Geometric stiffening' below.  See docs/structure.md.
+
+Geometric stiffening (first-order approximation coupling, Liu & Hong 2004): the bending
+dofs see Kg(N) with N the quasi-static membrane stress resultants of the in-plane
+inertial loads (frame acceleration, Euler, centrifugal: linear in a_P, w'_P and the six
+products W_ij of W = skew(w_P)^2) and, in the coupled model, of the thermal strain.
+Unit-load membrane solutions and their Kg are precomputed; each step combines them.
+"""
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .flexbody import FlexiblePlate, skew
+from .mesh import PlateMesh
+from .plate_fe import PlateFE
+
+SYM_PAIRS = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
+
+
+class PlateStiffening:
+    """Unit-load geometric stiffness matrices of one plate (free dofs)."""
+
+    def __init__(self, body: FlexiblePlate):
+        fe = body.fe
+        self.body = body
+        free = fe.free
+        dirs = fe.direction[free]
+        self.mem = np.flatnonzero(dirs != 2)           # membrane dofs among the free ones
+        Kmm = body.K[self.mem][:, self.mem].tocsc()
+        self.lu = spla.splu(Kmm)
+        loads = []
+        for k in range(3):                              # frame acceleration a_P = e_k
+            loads.append(-body.Sbar[k])
+        for c in range(3):                              # Euler: w'_P = e_c -> body force -(e_c x rho)
+            E = skew(np.eye(3)[c])
+            loads.append(-np.einsum("ij,ijk->k", E, body.B0))
+        for i, j in SYM_PAIRS:                          # centrifugal: W_ij
+            E = np.zeros((3, 3))
+            E[i, j] = E[j, i] = 1.0
+            loads.append(-np.einsum("ij,ijk->k", E, body.B0))
+        self.unit = []
+        for F in loads:
+            F = F.copy()
+            F[dirs == 2] = 0.0                          # only the in-plane components load the membrane
+            self.unit.append(self._kg_of_membrane_load(F[self.mem], thermal=False))
+
+    def _kg_of_membrane_load(self, Fm, thermal):
+        fe = self.body.fe
+        if not np.any(Fm) and not thermal:
+            return sp.csr_matrix((self.body.nf, self.body.nf))
+        um = self.lu.solve(Fm)
+        U = np.zeros(fe.n)
+        U[fe.free[self.mem]] = um
+        N = fe.membrane_resultants(U, thermal=thermal)
+        return fe.reduce(fe.geometric_stiffness(N)).tocsr()
+
+    def coefficients(self, a_P, wd_P, w_P):
+        W = np.outer(w_P, w_P) - (w_P @ w_P) * np.eye(3)
+        return np.concatenate([a_P, wd_P, [W[i, j] for i, j in SYM_PAIRS]])
+
+    def inertial(self, a_P, wd_P, w_P):
+        c = self.coefficients(a_P, wd_P, w_P)
+        out = sp.csr_matrix((self.body.nf, self.body.nf))
+        for ck, Kk in zip(c, self.unit):
+            if ck != 0.0 and Kk.nnz:
+                out = out + ck * Kk
+        return out
+
+    def thermal(self, T):
+        """Kg of the thermal membrane state for the (T0, T1) field T of this plate (sets fe.NT)."""
+        fe = self.body.fe
+        f = fe.thermal_load(T)[fe.free]
+        return self._kg_of_membrane_load(f[self.mem], thermal=True)
+
+
+class Structure:
+    """Hub + plates: mass matrix, forces and momenta of the floating-frame model."""
+
+    def __init__(self, case, device="cpu", stiffening=None):
+        self.case = case
+        self.device = device
+        self.hub_mass = float(case.hub.mass)
+        self.hub_inertia = np.array(case.hub.inertia, dtype=float)
+        self.bodies, self.meshes = [], []
+        for i, pl in enumerate(case.plates):
+            mesh = PlateMesh.from_plate(pl)
+            fe = PlateFE(mesh, pl, case.material_of(i), device)
+            self.meshes.append(mesh)
+            self.bodies.append(FlexiblePlate(fe, pl.length, pl.width))
+        sizes = [b.nf for b in self.bodies]
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        self.nf = int(self.offsets[-1])
+        self.mass = self.hub_mass + sum(b.mass for b in self.bodies)
+        self.M_ff = sp.block_diag([b.M for b in self.bodies], format="csr")
+        self.K_ff = sp.block_diag([b.K for b in self.bodies], format="csr")
+        d = case.damping
+        self.D_ff = (float(d.rayleigh_mass) * self.M_ff + float(d.rayleigh_stiffness) * self.K_ff).tocsr()
+        self.stiffening = case.structure.geometric_stiffening if stiffening is None else stiffening
+        self.stiff = [PlateStiffening(b) for b in self.bodies] if self.stiffening else None
+
+    def split(self, q):
+        return [q[self.offsets[i]:self.offsets[i + 1]] for i in range(len(self.bodies))]
+
+    # ------------------------------------------------------------------ kinematic quantities
+    def state_terms(self, q):
+        """Per-plate B(q) and the system's first moment S, inertia I (hub origin) and M_wf, Sb."""
+        Bs = [b.B(qp) for b, qp in zip(self.bodies, self.split(q))]
+        S = sum(b.first_moment(qp) for b, qp in zip(self.bodies, self.split(q)))
+        I = self.hub_inertia + sum(b.inertia(qp, B) for b, qp, B in zip(self.bodies, self.split(q), Bs))
+        Mwf = np.hstack([b.rotation_coupling(B) for b, B in zip(self.bodies, Bs)])
+        Sb = np.hstack([b.translation_coupling() for b in self.bodies])
+        return Bs, S, I, Mwf, Sb
+
+    def rigid_block(self, A, S, I, Mwf, Sb):
+        """(6 x 6) rigid block and (6 x nf) coupling of the mass matrix, unknowns (R'' inertial, w' hub)."""
+        St = skew(S)
+        Mrr = np.zeros((6, 6))
+        Mrr[:3, :3] = self.mass * np.eye(3)
+        Mrr[:3, 3:] = -A @ St
+        Mrr[3:, :3] = St @ A.T
+        Mrr[3:, 3:] = I
+        Mrf = np.vstack([A @ Sb, Mwf])
+        return Mrr, Mrf
+
+    def mass_matrix(self, A, q):
+        """Full mass matrix (dense borders + sparse elastic block) as a sparse matrix."""
+        Bs, S, I, Mwf, Sb = self.state_terms(q)
+        Mrr, Mrf = self.rigid_block(A, S, I, Mwf, Sb)
+        return sp.bmat([[sp.csr_matrix(Mrr), sp.csr_matrix(Mrf)], [sp.csr_matrix(Mrf.T), self.M_ff]], format="csr")
+
+    def momenta(self, A, R, Rd, w, q, qd):
+        """(linear momentum [N s], angular momentum about the system centre of mass [N m s]), inertial axes."""
+        Bs, S, I, Mwf, Sb = self.state_terms(q)
+        v_rel = np.cross(w, S) + Sb @ qd                 # int rho (w x u_bar + N_bar q'), hub axes
+        p = self.mass * Rd + A @ v_rel
+        H_O = self.mass * np.cross(R, Rd) + np.cross(R, A @ v_rel) + np.cross(A @ S, Rd) + A @ (I @ w + Mwf @ qd)
+        r_c = R + A @ S / self.mass
+        return p, H_O - np.cross(r_c, p)
+
+    def center_of_mass(self, A, R, q):
+        S = sum(b.first_moment(qp) for b, qp in zip(self.bodies, self.split(q)))
+        return R + A @ S / self.mass
+
+    # ------------------------------------------------------------------ forces
+    def geometric_stiffness(self, A, Rdd, w, wd, thermal_T=None):
+        """Block-diagonal Kg (free dofs) for the current frame motion and (optionally) temperatures."""
+        if not self.stiffening:
+            return None
+        blocks = []
+        a_hub = A.T @ Rdd
+        for i, (b, st) in enumerate(zip(self.bodies, self.stiff)):
+            C = b.C
+            Kg = st.inertial(C.T @ a_hub, C.T @ wd, C.T @ w)
+            if thermal_T is not None:
+                Kg = Kg + st.thermal(thermal_T[i])
+            blocks.append(Kg)
+        return sp.block_diag(blocks, format="csr")
+
+    def elastic_forces(self, w, q, qd, Bs, Kg=None, f_ext=None):
+        """f_ext - f_cf - f_cor - D q' - (K + Kg) q (free dofs)."""
+        f = -(self.D_ff @ qd) - (self.K_ff @ q)
+        if Kg is not None:
+            f -= Kg @ q
+        parts = []
+        for b, qp, qdp, B in zip(self.bodies, self.split(q), self.split(qd), Bs):
+            parts.append(b.centrifugal(w, B) + b.coriolis(w, qdp))
+        f -= np.concatenate(parts)
+        if f_ext is not None:
+            f += f_ext
+        return f
+
+    def rigid_forces(self, A, w, q, qd, Bs, S, I, Sb, torque=None):
+        """(Q_R inertial [N], Q_w hub [N m]) right-hand sides of the rigid equations."""
+        QR = -A @ (np.cross(w, np.cross(w, S)) + 2.0 * np.cross(w, Sb @ qd))
+        Qw = -np.cross(w, I @ w)
+        for b, qdp, B in zip(self.bodies, self.split(qd), Bs):
+            Qw -= b.gyroscopic_moment(w, qdp, B)
+        if torque is not None:
+            Qw += torque
+        return QR, Qw
+
+    def coriolis_matrix(self, w):
+        return sp.block_diag([b.coriolis_matrix(w) for b in self.bodies], format="csr")
+
+    def centrifugal_stiffness(self, w):
+        """d f_cf / d q = sum_ij W_ij S_ij (the centrifugal softening of the conventional model)."""
+        blocks = []
+        for b in self.bodies:
+            wP = b.C.T @ w
+            W = np.outer(wP, wP) - (wP @ wP) * np.eye(3)
+            Kc = sp.csr_matrix((b.nf, b.nf))
+            for i in range(3):
+                for j in range(3):
+                    if W[i, j] != 0.0 and b.S[i][j].nnz:
+                        Kc = Kc + W[i, j] * b.S[i][j]
+            blocks.append(Kc)
+        return sp.block_diag(blocks, format="csr")
+
+    def thermal_loads(self, T_plates):
+        """Elastic-dof load vector of the thermal resultants (free dofs)."""
+        return np.concatenate([b.fe.thermal_load(T)[b.fe.free] for b, T in zip(self.bodies, T_plates)])
+
+    # ------------------------------------------------------------------ outputs
+    def tip_deflections(self, q):
+        """Normal deflection w at each plate's free-edge midpoint [m, plate axes] (BFS interpolation)."""
+        out = []
+        for b, mesh, qp in zip(self.bodies, self.meshes, self.split(q)):
+            U = np.zeros(b.fe.n)
+            U[b.fe.free] = qp
+            out.append(bfs_value(mesh, U, *mesh.tip_point))
+        return np.array(out)
+
+    def nodal_slopes(self, q):
+        """Per plate (n_nodes, 4) arrays (w, w_x, w_y, w_xy) for the heating kernel."""
+        out = []
+        for b, qp in zip(self.bodies, self.split(q)):
+            U = np.zeros(b.fe.n)
+            U[b.fe.free] = qp
+            out.append(U.reshape(-1, 6)[:, :4].copy())
+        return out
+
+
+def hermite_np(s, a, i, d):
+    if i == 0:
+        return 1 - 3 * s ** 2 + 2 * s ** 3 if d == 0 else a * (s - 2 * s ** 2 + s ** 3)
+    return 3 * s ** 2 - 2 * s ** 3 if d == 0 else a * (s ** 3 - s ** 2)
+
+
+def bfs_value(mesh, U, e, s, t):
+    """w at reference point (s, t) of element e from nodal dofs U (6 per node)."""
+    corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    w = 0.0
+    for k, node in enumerate(mesh.connectivity[e]):
+        ix, iy = corners[k]
+        for d in range(4):
+            w += hermite_np(s, mesh.a, ix, d % 2) * hermite_np(t, mesh.b, iy, d // 2) * U[6 * node + d]
+    return w
