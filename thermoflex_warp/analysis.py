@@ -36,3 +36,30 @@ def modes(case, count=6, device=None):
     st = Structure(case, device)
     clamped = [b.fe.clamped_modes(count)[0].tolist() for b in st.bodies]
     return {"plate_clamped_hz": clamped, "free_floating_hz": free_floating_frequencies(st, count).tolist()}
+
+
+def spinning_frequencies(structure: Structure, omega_hub, count=4):
+    """Elastic frequencies [Hz] of the plates with the hub spinning at a constant rate omega_hub
+    [rad/s, hub axes] about its origin (linearised about the undeflected, stretched state):
+
+        M q'' + G(w) q' + (K + Kg(w) + K_cf(w)) q = 0,
+
+    G the Coriolis (gyroscopic) matrix, K_cf = sum_ij W_ij S_ij the centrifugal softening and Kg the
+    geometric stiffening of the steady centrifugal stretch (absent when structure.stiffening is off).
+    Solved as a first-order eigenproblem; the lowest ``count`` frequencies.
+    """
+    from scipy.linalg import eig
+    w = np.asarray(omega_hub, dtype=float)
+    Keff = structure.K_ff + structure.centrifugal_stiffness(w)
+    Kg = structure.geometric_stiffness(np.eye(3), np.zeros(3), w, np.zeros(3))
+    if Kg is not None:
+        Keff = Keff + Kg
+    G = structure.coriolis_matrix(w)
+    n = structure.nf
+    M = structure.M_ff.toarray()
+    Minv = np.linalg.inv(M)
+    Asys = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ Keff.toarray(), -Minv @ G.toarray()]])
+    lam = eig(Asys, right=False)
+    f = np.sort(np.abs(lam.imag[lam.imag > 0])) / (2 * np.pi)
+    unstable = lam.real.max() > 1e-9 * np.abs(lam).max()
+    return f[:count], bool(unstable), lam

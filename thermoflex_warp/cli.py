@@ -47,23 +47,22 @@ def cmd_run(args):
     from .simulation import Simulation
     case = _load(args.case, args.sets)
     thermal_only = args.thermal_only
-    if args.mechanical_only:
-        print("thermoflex: --mechanical-only needs the structural model, which is not built yet", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    if not thermal_only:
-        print("thermoflex: note: the structural model is not built yet; running thermal-only "
-              "(plates rigid, attitude as the case says)", file=sys.stderr)
+    if not thermal_only and not args.mechanical_only:
+        print("thermoflex: note: the coupled rigid-flexible-thermal step is not built yet; running "
+              "thermal-only (plates rigid, attitude as the case says); --mechanical-only runs the structure",
+              file=sys.stderr)
         thermal_only = True
     out = Path(args.output) if args.output else Path("thermoflex-out") / case.name
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        sim = Simulation(case, device=args.device, coupling=args.coupling, thermal_only=thermal_only)
+        sim = Simulation(case, device=args.device, coupling=args.coupling, thermal_only=thermal_only,
+                         mechanical_only=args.mechanical_only)
     for w in caught:
         print(f"thermoflex: warning: {w.message}", file=sys.stderr)
     res = sim.run(t_end=args.t_end, progress=not args.no_progress)
     res.save(out)
     pk = res.peaks()
-    print(f"{case.name}: {res.meta['steps']} steps to t = {res.meta['t_end_s']:.1f} s on {res.meta['device']} "
+    print(f"{case.name} ({res.meta['run_kind']}): {res.meta['steps']} steps to t = {res.meta['t_end_s']:.1f} s on {res.meta['device']} "
           f"in {res.meta['wall_time_s']:.1f} s (Newton iterations: {res.meta['newton_iterations_total']})")
     for k, v in pk.items():
         print(f"  {k}: {v:.6g}")

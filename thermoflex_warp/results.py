@@ -28,6 +28,7 @@ ARRAYS = {
     "angular_velocity": ("rad/s", "(time, 3)", "hub angular velocity, hub axes"),
     "attitude_error_deg": ("deg", "(time,)", "rotation of the hub away from its nominal attitude"),
     "angular_momentum": ("N m s", "(time, 3)", "total, about the system centre of mass, inertial axes"),
+    "linear_momentum": ("N s", "(time, 3)", "total linear momentum, inertial axes (zero: the frame follows the centre of mass)"),
     "newton_iterations": ("-", "(time,)", "Newton iterations of the step that ended at this record"),
 }
 

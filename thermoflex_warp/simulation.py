@@ -52,11 +52,12 @@ class Simulation:
     def __init__(self, case, device=None, coupling=None, thermal_only=False, mechanical_only=False):
         if thermal_only and mechanical_only:
             raise CaseError("run", "thermal-only and mechanical-only", "one of them")
-        if not thermal_only:
+        if not thermal_only and not mechanical_only:
             raise NotImplementedError(
-                "the structural model (hub + flexible plates) is not built yet; "
-                "run with thermal_only=True (command line: --thermal-only)")
+                "the coupled rigid-flexible-thermal step is not built yet; run with thermal_only=True "
+                "(--thermal-only) or mechanical_only=True (--mechanical-only)")
         self.case = case
+        self.mechanical_only = mechanical_only
         self.device = resolve_device(device or case.solver.device)
         self.coupling = coupling or case.coupling.model
         heating_view(self.coupling, np.eye(3), np.eye(3))  # validates the name
@@ -65,6 +66,16 @@ class Simulation:
         self.orbit = Orbit.from_case(case)
         self.attitude = AttitudeModel(case, self.orbit)
         self.integrator = FirstOrderAlpha(float(case.solver.rho_inf))
+        self.t = 0.0
+        self.step_index = 0
+        self.warnings = []
+        if mechanical_only:
+            from .config import check_time_step
+            from .mechanical import MechanicalModel
+            check_time_step(case, self.dt)
+            with wp.ScopedDevice(self.device):
+                self.mech = MechanicalModel(case, self.orbit, self.attitude, self.device)
+            return
         with wp.ScopedDevice(self.device):
             self.meshes = [PlateMesh.from_plate(p) for p in case.plates]
             self.heaters = [PlateHeating(m, p, case.environment, self.device) for m, p in zip(self.meshes, case.plates)]
@@ -169,6 +180,8 @@ class Simulation:
         t_end = float(self.case.solver.t_end if t_end is None else t_end)
         if t_end <= self.t:
             raise CaseError("solver.t_end", t_end, f"> {self.t} s (the current time)")
+        if self.mechanical_only:
+            return self._run_mechanical(t_end, progress)
         wall0 = time.perf_counter()
         residual = self._residual_factory()
         sol = self.case.solver
@@ -199,13 +212,37 @@ class Simulation:
                     self._record(rec, self.t, it)
                 bar.update(self.t)
             bar.close()
+        return self._results(rec, t_end, wall0, len(grid), total_it, max_it)
+
+    def _run_mechanical(self, t_end, progress):
+        wall0 = time.perf_counter()
+        grid = time_grid(self.t, t_end, self.dt)
+        rec = {}
+        every = int(self.case.output.every)
+        with wp.ScopedDevice(self.device):
+            self.mech.record(rec, 0)
+            bar = Progress(self.t, t_end, "structure", enabled=progress)
+            total_it, max_it = 0, 0
+            for k, t1 in enumerate(grid):
+                it = self.mech.step(float(t1) - self.t, self.step_index + 1)
+                self.t = float(t1)
+                self.step_index += 1
+                total_it += it
+                max_it = max(max_it, it)
+                if (k + 1) % every == 0 or k == len(grid) - 1:
+                    self.mech.record(rec, it)
+                bar.update(self.t)
+            bar.close()
+        return self._results(rec, t_end, wall0, len(grid), total_it, max_it)
+
+    def _results(self, rec, t_end, wall0, steps, total_it, max_it):
         arrays = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
         arrays["newton_iterations"] = arrays["newton_iterations"].astype(np.int32)
+        kind = "thermal-only" if self.thermal_only else ("mechanical-only" if self.mechanical_only else "coupled")
         meta = {
-            "case_name": self.case.name, "case": self.case.to_dict(), "run_kind":
-            "thermal-only" if self.thermal_only else "coupled", "coupling": self.coupling,
+            "case_name": self.case.name, "case": self.case.to_dict(), "run_kind": kind, "coupling": self.coupling,
             "device": self.device, "wall_time_s": time.perf_counter() - wall0,
-            "steps": len(grid), "dt_s": self.dt, "t_end_s": t_end,
+            "steps": steps, "dt_s": self.dt, "t_end_s": t_end,
             "newton_iterations_total": total_it, "newton_iterations_max": max_it,
             "mesh": [list(p.mesh) for p in self.case.plates], "versions": versions(),
             "warnings": self.warnings,

@@ -1,0 +1,135 @@
+"""Hub + flexible plates in the floating frame (DESIGN.md section 4): momenta, rotating-plate
+frequencies, spin-up with and without geometric stiffening, modes."""
+import numpy as np
+import pytest
+
+from thermoflex_warp import load_case
+from thermoflex_warp.analysis import free_floating_frequencies, modes, spinning_frequencies
+from thermoflex_warp.dynamics import SecondOrderAlpha, StructuralStepper
+from thermoflex_warp.simulation import Simulation
+from thermoflex_warp.structure import Structure
+
+
+def strip_case(**kw):
+    """A beam-like aluminium strip (1 m x 0.05 m x 2 mm) rooted at the hub origin."""
+    base = {"plate.0.length": 1.0, "plate.0.width": 0.05, "plate.0.mesh": [20, 1], "plate.0.root": [0.0, 0.0, 0.0],
+            "plate.0.normal_axis": [0.0, 0.0, 1.0]}
+    base.update(kw)
+    return load_case("leo-solar-array").override(base)
+
+
+def test_free_floating_tends_to_clamped_for_a_heavy_hub():
+    """The free-floating satellite's elastic frequencies exceed the clamped plate's (the hub moves) and
+    tend to them as the hub mass and inertia grow (x 1e6: the difference falls to ~1e-6 relative)."""
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [6, 3]})
+    st = Structure(case)
+    fc = st.bodies[0].fe.clamped_modes(4)[0]
+    ff = free_floating_frequencies(st, 4)
+    assert np.all(ff >= fc * (1 - 1e-9))
+    heavy = case.override({"hub.mass": 5e8, "hub.inertia": [[4e8, 0, 0], [0, 4e8, 0], [0, 0, 3e8]]})
+    fh = free_floating_frequencies(Structure(heavy), 4)
+    np.testing.assert_allclose(fh, fc, rtol=1e-5)
+
+
+def test_modes_json_shape():
+    out = modes(load_case("leo-solar-array").override({"plate.0.mesh": [6, 3]}), 3)
+    assert len(out["plate_clamped_hz"]) == 1 and len(out["plate_clamped_hz"][0]) == 3
+    assert len(out["free_floating_hz"]) == 3 and out["free_floating_hz"][0] > 0
+
+
+def _free_run(dt, t_end=1.0):
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [4, 2], "hub.mass": 20.0,
+                                                  "hub.inertia": [[5.0, 0, 0], [0, 6.0, 0], [0, 0, 4.0]]})
+    st = Structure(case)
+    stp = StructuralStepper(st, SecondOrderAlpha(0.6), "free", tol=1e-11)
+    fe = st.bodies[0].fe
+    _, V = fe.clamped_modes(1)
+    q0 = V[fe.free, 0]
+    q0 = 0.05 * q0 / np.abs(q0).max()
+    s = stp.initial_state(np.eye(3), np.array([0.02, 0.1, -0.03]), q0)
+    p0, H0 = st.momenta(s.A, s.R, s.Rd, s.w, s.q, s.qd)
+    for k in range(int(round(t_end / dt))):
+        s, _ = stp.step(s, dt, k)
+    p1, H1 = st.momenta(s.A, s.R, s.Rd, s.w, s.q, s.qd)
+    return np.linalg.norm(H1 - H0) / np.linalg.norm(H0), np.linalg.norm(p1 - p0), s
+
+
+def test_torque_free_satellite_conserves_momenta_to_second_order():
+    """No external force or torque: total linear and angular momentum (about the centre of mass) are
+    constant for the exact solution.  The generalised-alpha scheme (Chung-Hulbert, Lie-group rotation)
+    keeps them to O(dt^2): the fitted order of the drift over two halvings lies in [1.7, 2.3], and the
+    quaternion stays unit to round-off (rotation-vector update)."""
+    dts = [0.02, 0.01, 0.005]
+    res = [_free_run(dt) for dt in dts]
+    eH = [r[0] for r in res]
+    ep = [r[1] for r in res]
+    for e in (eH, ep):
+        order = np.polyfit(np.log(dts), np.log(e), 1)[0]
+        assert 1.7 <= order <= 2.3, (order, e)
+    assert eH[-1] < 1e-7
+    A = res[-1][2].A
+    assert np.max(np.abs(A.T @ A - np.eye(3))) < 1e-13
+
+
+@pytest.mark.parametrize("axis, coef_stiff, coef_conv", [([0, 0, 1], 1.193, 0.0), ([0, 1, 0], 0.193, -1.0)])
+@pytest.mark.parametrize("ratio", [0.1, 0.3])
+def test_rotating_strip_first_bending_frequency(axis, coef_stiff, coef_conv, ratio):
+    """Narrow strip spinning at constant Omega = ratio * w0 about an axis through its root (zero hub radius):
+    about its normal w^2 = w0^2 + 1.193 Omega^2, about its width axis w^2 = w0^2 + 0.193 Omega^2 (Southwell,
+    uniform cantilever); the conventional (unstiffened) model gives w0^2 and w0^2 - Omega^2.  The strip
+    (W/L = 0.05, nu = 0.33) differs from the beam by O(nu W/L) in the stiffening coefficient: tolerance
+    0.015 on the coefficient; the conventional model's coefficients are exact to the mesh (1e-4)."""
+    case = strip_case()
+    for stiff, coef, tol in ((True, coef_stiff, 0.015), (False, coef_conv, 1e-4)):
+        st = Structure(case, stiffening=stiff)
+        w0 = 2 * np.pi * st.bodies[0].fe.clamped_modes(1)[0][0]
+        Om = ratio * w0
+        f, unstable, _ = spinning_frequencies(st, np.array(axis, float) * Om, 1)
+        assert not unstable
+        assert ((2 * np.pi * f[0]) ** 2 - w0 ** 2) / Om ** 2 == pytest.approx(coef, abs=tol)
+
+
+def test_spin_up_bounded_with_stiffening_diverges_without():
+    """Spin-up about the strip's width axis through the root (Kane, Ryan & Banerjee 1987 profile) to a
+    final rate 1.5 w0: with geometric stiffening the tip stays bounded (w^2 = w0^2 + 0.193 Omega^2 > 0);
+    the conventional model has w0^2 - Omega^2 < 0 after the rate passes w0 and its tip grows without
+    bound (exponentially, rate sqrt(Omega^2 - w0^2))."""
+    case = strip_case(**{"attitude.mode": "prescribed", "attitude.profile": "spin-up", "attitude.initial": [0, 0, 0, 1],
+                         "attitude.spin_axis": [0.0, 1.0, 0.0], "plate.0.mesh": [10, 1]})
+    st = Structure(case)
+    w0 = 2 * np.pi * st.bodies[0].fe.clamped_modes(1)[0][0]
+    Om, T = 1.5 * w0, 12.0 * 2 * np.pi / w0
+    case = case.override({"attitude.spin_rate": Om, "attitude.spin_time": T, "solver.dt": 0.02,
+                          "structure.geometric_stiffening": True, "output.every": 5})
+    tips = {}
+    for stiff in (True, False):
+        c = case.override({"structure.geometric_stiffening": stiff})
+        res = Simulation(c, mechanical_only=True).run(t_end=2.0 * T, progress=False)
+        tips[stiff] = np.abs(res["tip_deflection"][:, 0])
+        t = res["time"]
+    assert np.all(np.isfinite(tips[True]))
+    after, last = (t > T) & (t < 1.25 * T), t > 1.75 * T
+    # stiffened: an undamped vibration of constant amplitude once the rate is constant
+    assert tips[True][last].max() < 1.1 * tips[True][after].max() < 0.05
+    # conventional: exponential growth once Omega > w0
+    assert tips[False][last].max() > 1e3 * tips[False][after].max()
+    early = t < 0.3 * T                                   # Omega << w0: stiffening immaterial
+    np.testing.assert_allclose(tips[True][early], tips[False][early], rtol=0.1, atol=2e-3 * tips[True].max())
+
+
+def test_mechanical_only_run_records_its_arrays(tmp_path):
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [4, 2], "attitude.angular_velocity": [0.0, 0.05, 0.01]})
+    res = Simulation(case, mechanical_only=True).run(t_end=1.0, progress=False)
+    nt = res["time"].size
+    assert res["tip_deflection"].shape == (nt, 1)
+    assert res["angular_momentum"].shape == (nt, 3) and res["attitude_quaternion"].shape == (nt, 4)
+    # zero for the exact solution; the O(dt^2) drift is tiny against m |w| L ~ 50 N s
+    assert np.max(np.abs(res["linear_momentum"])) < 1e-6 * 530.0 * 0.05 * 2.0
+    res.save(tmp_path)
+    assert (tmp_path / "summary.png").exists()
+
+
+def test_dt_over_a_twentieth_of_the_first_period_is_refused():
+    from thermoflex_warp.config import CaseError
+    with pytest.raises(CaseError, match="solver.dt"):
+        Simulation(load_case("leo-solar-array").override({"solver.dt": 0.5}), mechanical_only=True)

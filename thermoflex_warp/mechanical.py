@@ -1,0 +1,52 @@
+"""The structural side of a run: structure + stepper from a case, and its recorder.
+
+Attitude modes (DESIGN.md section 2): ``free`` (no external torque), ``prescribed``
+(the hub follows the profile; its centre is held at the origin), ``controlled`` (PD torque
+on the hub towards ``target``).
+"""
+import numpy as np
+
+from .attitude import matrix_to_quat, resolve_attitude, rotation_angle_deg
+from .dynamics import SecondOrderAlpha, StructuralStepper, pd_torque
+from .structure import Structure
+
+MECH_ARRAYS = ("time", "tip_deflection", "attitude_quaternion", "angular_velocity", "attitude_error_deg",
+               "angular_momentum", "linear_momentum", "newton_iterations")
+
+
+class MechanicalModel:
+    def __init__(self, case, orbit, attitude_model, device="cpu", f_ext=None, kg_thermal=None):
+        self.case = case
+        self.attitude = attitude_model
+        self.structure = Structure(case, device)
+        att = case.attitude
+        mode = att.mode
+        torque, gains = None, (0.0, 0.0)
+        if mode == "controlled":
+            _, target = resolve_attitude(att.target, orbit)
+            torque, gains = pd_torque(target, float(att.kp), float(att.kd)), (float(att.kp), float(att.kd))
+        sol = case.solver
+        self.stepper = StructuralStepper(
+            self.structure, SecondOrderAlpha(float(sol.rho_inf)), mode=mode,
+            profile=attitude_model.prescribed if mode == "prescribed" else None, torque=torque,
+            torque_gains=gains, f_ext=f_ext, kg_thermal=kg_thermal, tol=float(sol.tolerance),
+            max_iter=int(sol.max_iterations))
+        self.state = self.stepper.initial_state(attitude_model.A0, attitude_model.omega0)
+
+    def step(self, h, step_index=None):
+        self.state, it = self.stepper.step(self.state, h, step_index)
+        return it
+
+    def record(self, rec, iterations):
+        s = self.state
+        st = self.structure
+        A_nom, _ = self.attitude.nominal(s.t)
+        p, H = st.momenta(s.A, s.R, s.Rd, s.w, s.q, s.qd)
+        rec.setdefault("time", []).append(s.t)
+        rec.setdefault("tip_deflection", []).append(st.tip_deflections(s.q))
+        rec.setdefault("attitude_quaternion", []).append(matrix_to_quat(s.A))
+        rec.setdefault("angular_velocity", []).append(s.w.copy())
+        rec.setdefault("attitude_error_deg", []).append(rotation_angle_deg(A_nom, s.A))
+        rec.setdefault("angular_momentum", []).append(H)
+        rec.setdefault("linear_momentum", []).append(p)
+        rec.setdefault("newton_iterations", []).append(iterations)
