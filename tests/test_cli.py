@@ -58,11 +58,21 @@ def test_bad_input_exits_2_naming_the_key(capsys, args, needle):
     assert "Traceback" not in err
 
 
-def test_mechanical_only_is_refused_until_the_structure_exists(capsys):
-    assert main(["run", "--mechanical-only"]) == 2
-    assert "structural model" in capsys.readouterr().err
-
-
 def test_module_entry_point_help():
     p = run_cli("--help")
     assert p.returncode == 0 and "run" in p.stdout
+
+
+def test_modes_json(capsys):
+    assert main(["modes", "leo-solar-array", "--count", "3", "--json", "--set", "plate.0.mesh=[6, 3]"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"plate_clamped_hz", "free_floating_hz"}
+    assert len(out["plate_clamped_hz"][0]) == 3 and all(f > 0 for f in out["free_floating_hz"])
+
+
+def test_mechanical_only_run(tmp_path):
+    p = run_cli("run", "--mechanical-only", "--output", str(tmp_path), "--t-end", "0.5", "--set", "plate.0.mesh=[4, 2]")
+    assert p.returncode == 0, p.stderr
+    with np.load(tmp_path / "results.npz") as z:
+        for k in ("time", "tip_deflection", "attitude_quaternion", "angular_velocity", "angular_momentum"):
+            assert k in z.files

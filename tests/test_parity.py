@@ -18,3 +18,26 @@ def test_cuda_thermal_run_matches_cpu():
         a, b = r["cpu"][name], r["cuda:0"][name]
         scale = max(np.max(np.abs(a)), 1e-300)
         assert np.max(np.abs(a - b)) <= 1e-10 * scale, name
+
+
+@requires_cuda
+def test_cuda_plate_operators_and_structural_run_match_cpu():
+    """Element stiffness, mass, geometric stiffness and thermal loads, and a short free-floating run."""
+    from thermoflex_warp.structure import Structure
+    from thermoflex_warp.dynamics import SecondOrderAlpha, StructuralStepper
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [6, 3], "attitude.angular_velocity": [0.01, 0.05, 0.0]})
+    out = {}
+    for d in ("cpu", "cuda:0"):
+        st = Structure(case, d)
+        fe = st.bodies[0].fe
+        T = np.zeros(fe.mesh.n_thermal_dofs)
+        T[0::2], T[1::2] = 310.0, np.linspace(-50, 80, fe.mesh.n_nodes)
+        f = fe.thermal_load(T)
+        Kt = st.stiff[0].thermal(T)
+        stp = StructuralStepper(st, SecondOrderAlpha(0.6), "free")
+        s = stp.initial_state(np.eye(3), np.array([0.01, 0.05, 0.0]))
+        for k in range(10):
+            s, _ = stp.step(s, 0.05, k)
+        out[d] = (fe.K.toarray(), fe.M.toarray(), f, Kt.toarray(), s.q, s.w)
+    for a, b in zip(out["cpu"], out["cuda:0"]):
+        assert np.max(np.abs(a - b)) <= 1e-10 * max(np.max(np.abs(a)), 1e-300)

@@ -30,6 +30,12 @@ def build_parser():
     g.add_argument("--thermal-only", action="store_true", help="temperatures only, structure held rigid")
     g.add_argument("--mechanical-only", action="store_true", help="structure only, thermal loads off")
     run.add_argument("--no-progress", action="store_true", help="no progress line")
+    md = sub.add_parser("modes", help="natural frequencies [Hz]: each plate clamped, and the free-floating satellite")
+    md.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+    md.add_argument("--count", type=int, default=6, help="frequencies per list (default 6)")
+    md.add_argument("--json", action="store_true", help="print one JSON object")
+    md.add_argument("--device", default=None, help="Warp device for the element kernels")
+    _add_case_overrides(md)
     sub.add_parser("cases", help="list the bundled cases")
     return ap
 
@@ -70,6 +76,24 @@ def cmd_run(args):
     return 0
 
 
+def cmd_modes(args):
+    import json
+    from .analysis import modes
+    if args.count < 1:
+        print(f"thermoflex: --count = {args.count}: allowed >= 1", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    case = _load(args.case, args.sets)
+    out = modes(case, args.count, device=args.device)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"{case.name}: natural frequencies [Hz]")
+    for i, f in enumerate(out["plate_clamped_hz"]):
+        print(f"  plate {i} clamped at its root: " + ", ".join(f"{x:.4g}" for x in f))
+    print("  free-floating satellite:      " + ", ".join(f"{x:.4g}" for x in out["free_floating_hz"]))
+    return 0
+
+
 def cmd_cases(args):
     from .config import list_cases
     from .defaults import DEFAULT_CASE
@@ -91,6 +115,8 @@ def main(argv=None):
             return cmd_run(args)
         if args.command == "cases":
             return cmd_cases(args)
+        if args.command == "modes":
+            return cmd_modes(args)
     except CaseError as exc:
         print(f"thermoflex: invalid case: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
