@@ -125,7 +125,8 @@ def test_rotvec_matrix_inverse_and_against_expm():
         assert np.allclose(A, Rotation.from_rotvec(phi).as_matrix(), rtol=0, atol=1e-14)
         assert np.allclose(matrix_to_rotvec(A), phi, rtol=0, atol=1e-12)
     # the log lands in |phi| <= pi: a rotation of 3 pi / 2 about z is -pi/2 about z
-    assert np.allclose(matrix_to_rotvec(rotvec_to_matrix([0, 0, 1.5 * np.pi])), [0, 0, -0.5 * np.pi], atol=1e-14)
+    assert np.allclose(matrix_to_rotvec(rotvec_to_matrix([0, 0, 1.5 * np.pi])), [0, 0, -0.5 * np.pi],
+                       atol=1e-14)
 
 
 def test_rotvec_small_angle_branches_are_continuous():
@@ -151,7 +152,8 @@ def test_rotvec_small_angle_branches_are_continuous():
 def test_rotation_angle_deg():
     """The angle of A_ref^T A: for A = A_ref exp(skew(phi)), |phi| in degrees (1e-10 deg,
     well conditioned away from 0 and 180) for 0 < |phi| <= 179 deg; symmetric in its
-    arguments; 0 for equal matrices; a rotation of 190 deg is 170 deg."""
+    arguments and of the side the rotation is applied on; 0 for equal matrices; a rotation
+    of 190 deg is 170 deg."""
     rng = _rng(3)
     for q in _random_quats(50, seed=4):
         A_ref = quat_to_matrix(q)
@@ -161,10 +163,13 @@ def test_rotation_angle_deg():
         A = A_ref @ rotvec_to_matrix(np.radians(deg) * axis)
         assert rotation_angle_deg(A_ref, A) == pytest.approx(deg, abs=1e-10)
         assert rotation_angle_deg(A, A_ref) == pytest.approx(deg, abs=1e-10)
-        # the angle is frame independent: also for A exp(phi) A_ref-style left products
-        assert rotation_angle_deg(A_ref, rotvec_to_matrix(np.radians(deg) * axis) @ A_ref) == pytest.approx(deg, abs=1e-10)
-        assert rotation_angle_deg(A_ref, A_ref) == pytest.approx(0.0, abs=1e-6)
-    assert rotation_angle_deg(np.eye(3), rotvec_to_matrix([0, 0, np.radians(190.0)])) == pytest.approx(170.0, abs=1e-10)
+        # the same angle for the rotation applied on the inertial side, exp(phi) A_ref
+        A_left = rotvec_to_matrix(np.radians(deg) * axis) @ A_ref
+        assert rotation_angle_deg(A_ref, A_left) == pytest.approx(deg, abs=1e-10)
+        # equal matrices: |q_v| ~ eps, 2 eps rad ~ 1e-14 deg
+        assert rotation_angle_deg(A_ref, A_ref) == pytest.approx(0.0, abs=1e-12)
+    A190 = rotvec_to_matrix([0, 0, np.radians(190.0)])
+    assert rotation_angle_deg(np.eye(3), A190) == pytest.approx(170.0, abs=1e-10)
 
 
 # --------------------------------------------------------------------------------------
@@ -225,8 +230,9 @@ def test_spin_up_angle_continuous_at_T_and_linear_after():
 # --------------------------------------------------------------------------------------
 def test_quat_rate_integrates_to_body_fixed_exponential():
     """dq/dt = quat_rate(q, omega) with a constant body rate omega integrates to
-    A(t) = A0 exp(skew(omega) t) (DOP853, rtol 1e-12, atol 1e-14, |omega| t ~ 9 rad over
-    ~50 steps: error < 50 * 1e-12 -> bound 1e-9).  The rate is tangent to the unit sphere:
+    A(t) = A0 exp(skew(omega) t) (DOP853, rtol 1e-12, atol 1e-14, |omega| t ~ 6-8 rad in
+    N ~ 25 steps: |dq| <= N rtol, and A is quadratic in q, |dA| <= 4 |dq|: bound 4 N rtol
+    ~ 1e-10).  The rate is tangent to the unit sphere:
     q . quat_rate(q, omega) = 0 to round-off, so |q| stays 1."""
     rng = _rng(5)
     for q0 in _random_quats(3, seed=6):
@@ -235,7 +241,7 @@ def test_quat_rate_integrates_to_body_fixed_exponential():
         assert abs(q0 @ quat_rate(q0, omega)) <= 8 * EPS * np.linalg.norm(omega)
         sol = solve_ivp(lambda t, q: quat_rate(q, omega), (0.0, 10.0), q0, method="DOP853",
                         rtol=1e-12, atol=1e-14, dense_output=True)
-        tol = max(len(sol.t), 50) * 1e-12 * 20
+        tol = 4 * (len(sol.t) - 1) * 1e-12
         for t in np.linspace(0.0, 10.0, 11):
             q = sol.sol(t)
             assert abs(np.linalg.norm(q) - 1.0) <= tol
@@ -462,7 +468,7 @@ def test_prescribed_spin_up(base_case):
                                    "attitude.spin_rate": W, "attitude.spin_time": T}))
     A0 = quat_to_matrix(q)
     for t in (0.0, 3.0, 15.0, 29.0, 30.0, 45.0, 100.0):
-        th, dth, ddth = _theta_design(t, W, T), None, None
+        th = _theta_design(t, W, T)
         _, dth, ddth = spin_up_angle(t, W, T)
         A, w, wd = m.prescribed(t)
         assert np.allclose(A, A0 @ expm(skew(axis) * th), rtol=0, atol=1e-13)

@@ -133,3 +133,22 @@ def test_dt_over_a_twentieth_of_the_first_period_is_refused():
     from thermoflex_warp.config import CaseError
     with pytest.raises(CaseError, match="solver.dt"):
         Simulation(load_case("leo-solar-array").override({"solver.dt": 0.5}), mechanical_only=True)
+
+
+def test_controlled_attitude_converges_to_the_target_with_flexible_plates():
+    """PD torque on the hub towards nadir (kd = 2 sqrt(kp I), critically damped for the rigid satellite):
+    the attitude error falls from its initial 5 deg well below 1 deg within ~3 rigid time constants,
+    while the plates (first mode ~0.4 Hz, far above the loop bandwidth) follow quasi-statically."""
+    import thermoflex_warp.attitude as att
+    from thermoflex_warp.orbit import Orbit
+    base = load_case("leo-solar-array").override({"plate.0.mesh": [4, 2]})
+    A0 = Orbit.from_case(base).nadir_attitude(0.0) @ att.rotvec_to_matrix([0.0, np.radians(5.0), 0.0])
+    q0 = att.matrix_to_quat(A0)
+    I = 800.0
+    kp = I * 0.2 ** 2                               # natural frequency 0.2 rad/s
+    case = base.override({"attitude.mode": "controlled", "attitude.initial": list(q0), "attitude.kp": kp,
+                          "attitude.kd": 2 * np.sqrt(kp * I), "solver.dt": 0.1, "output.every": 10})
+    res = Simulation(case, mechanical_only=True).run(t_end=40.0, progress=False)
+    err = res["attitude_error_deg"]
+    assert err[0] == pytest.approx(5.0, rel=1e-6)
+    assert err[-1] < 0.5 and np.all(np.diff(err) < 1e-6)

@@ -80,3 +80,34 @@ class FixedPattern:
         """Straightforward NumPy assembly of element vectors (for checks)."""
         ev = np.asarray(elem_values).reshape(self.n_elements * self.nd)
         return np.bincount(self.elem_dofs.ravel(), weights=ev, minlength=self.n_dofs)
+
+
+class PatternStack:
+    """Several sparse matrices of one shape on their union pattern, so that linear combinations
+    ``sum_k c_k A_k`` cost one dense (k x nnz) product instead of k sparse additions."""
+
+    def __init__(self, matrices):
+        mats = [sp.csr_matrix(m) for m in matrices]
+        for m in mats:
+            m.eliminate_zeros()
+        shape = mats[0].shape
+        union = sp.csr_matrix(shape)
+        for m in mats:
+            union = union + sp.csr_matrix((np.ones(m.nnz), m.indices, m.indptr), shape=shape)
+        union = union.tocsr()
+        union.sort_indices()
+        self.indices, self.indptr, self.shape = union.indices.copy(), union.indptr.copy(), shape
+        self.data = np.zeros((len(mats), union.nnz))
+        rows = np.repeat(np.arange(shape[0]), np.diff(self.indptr))
+        key = rows.astype(np.int64) * shape[1] + self.indices
+        for k, m in enumerate(mats):
+            c = m.tocoo()
+            pos = np.searchsorted(key, c.row.astype(np.int64) * shape[1] + c.col)
+            np.add.at(self.data[k], pos, c.data)
+
+    def __len__(self):
+        return self.data.shape[0]
+
+    def combine(self, coefficients) -> sp.csr_matrix:
+        d = np.asarray(coefficients, dtype=float) @ self.data
+        return sp.csr_matrix((d, self.indices.copy(), self.indptr.copy()), shape=self.shape)

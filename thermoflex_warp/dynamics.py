@@ -86,6 +86,9 @@ class StructuralStepper:
         self.kg_thermal = kg_thermal
         self.tol, self.max_iter = tol, max_iter
         self.nr = 0 if mode == "prescribed" else 6
+        self.refactor_after = 3
+        self._lu = None
+        self._lu_h = None
 
     # ------------------------------------------------------------------ initial state
     def initial_state(self, A0, w0, q0=None, qd0=None):
@@ -134,15 +137,38 @@ class StructuralStepper:
 
     # ------------------------------------------------------------------ one step
     def step(self, s: MechState, h: float, step_index=None) -> tuple:
+        """One step; returns (state at t + h, Newton iterations).
+
+        Modified Newton: the factorised tangent is kept from step to step (it changes only
+        through the slowly varying rate, deflection and stiffening) and refreshed when a
+        step needs more than ``refactor_after`` iterations, when h changes, or when a stale
+        tangent fails to converge.  The converged solution is the same either way.
+        """
+        for attempt in range(2):
+            stale = self._lu is not None and self._lu_h == h and attempt == 0
+            try:
+                out, it = self._newton(s, h, step_index, reuse=stale)
+            except ConvergenceError:
+                if stale:
+                    self._lu = None
+                    continue
+                raise
+            if it > self.refactor_after:
+                self._lu = None
+            return out, it
+        raise AssertionError("unreachable")
+
+    def _newton(self, s, h, step_index, reuse):
         sc = self.scheme
-        am, af, g, b = sc.alpha_m, sc.alpha_f, sc.gamma, sc.beta
-        st = self.st
+        am, af, b = sc.alpha_m, sc.alpha_f, sc.beta
         nr = self.nr
         a_n = np.concatenate([s.Rdd, s.wd, s.qdd]) if nr else s.qdd.copy()
         a1 = a_n.copy()
         t_f = s.t + (1.0 - af) * h
-        lu = None
         ref = max(float(np.max(np.abs(s.q))) if s.q.size else 0.0, 1e-9)
+        change = np.inf
+        if not reuse:
+            self._lu = None
         for it in range(1, self.max_iter + 1):
             trial, mid = self._states(s, a_n, a1, h, t_f)
             a_m = (1.0 - am) * a1 + am * a_n
@@ -155,9 +181,18 @@ class StructuralStepper:
             if not np.all(np.isfinite(r)):
                 raise ConvergenceError(f"structural residual is not finite at t = {t_f:.6g} s (step {step_index})",
                                        t=t_f, step=step_index, quantity="structural residual")
-            if lu is None:
-                lu = self._factor(mid, Kg, h, nr, (Mrr, Mrf, I) if nr else None)
-            da = -lu(r)
+            if self._lu is None:
+                if nr:
+                    Mrr, Mrf = self.st.rigid_block(np.eye(3), *self._hub_terms(mid))
+                self._lu = self._factor(mid, Kg, h, nr, (Mrr, Mrf, I) if nr else None)
+                self._lu_h = h
+            if nr:                                   # hub-axes form of the translational rows
+                r = r.copy()
+                r[:3] = mid.A.T @ r[:3]
+                da = -self._lu(r)
+                da[:3] = mid.A @ da[:3]
+            else:
+                da = -self._lu(r)
             a1 = a1 + da
             dq = b * h * h * np.abs(da[nr:])
             change = float(dq.max()) if dq.size else 0.0
@@ -170,6 +205,10 @@ class StructuralStepper:
             f"structural Newton did not converge at t = {s.t + h:.6g} s (step {step_index}): last displacement "
             f"correction {change:.3e} m after {self.max_iter} iterations; reduce solver.dt",
             t=s.t + h, step=step_index, quantity="displacement correction")
+
+    def _hub_terms(self, mid):
+        _, S, I, Mwf, Sb = self.st.state_terms(mid.q)
+        return S, I, Mwf, Sb
 
     @property
     def _length(self):

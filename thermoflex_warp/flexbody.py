@@ -45,6 +45,8 @@ class FlexiblePlate:
         for row in self.S:
             for m in row:
                 m.eliminate_zeros()
+        from .assembly import PatternStack
+        self.S_stack = PatternStack([self.S[i][j] for i in range(3) for j in range(3)])
         mom = fe.moments[:, f]
         self.Sbar = np.stack([mom[0] * (dirs == i) for i in range(3)])      # int rho N_i
         xm = np.stack([mom[1] * (dirs == i) for i in range(3)])             # int rho x N_i
@@ -117,13 +119,7 @@ class FlexiblePlate:
 
     def coriolis_matrix(self, omega):
         """d(coriolis)/dq' (sparse nf x nf, skew-symmetric)."""
-        wt = skew(self.C.T @ omega)
-        G = sp.csr_matrix((self.nf, self.nf))
-        for i in range(3):
-            for j in range(3):
-                if wt[i, j] != 0.0 and self.S[i][j].nnz:
-                    G = G + 2.0 * wt[i, j] * self.S[i][j]
-        return G.tocsr()
+        return self.S_stack.combine(2.0 * skew(self.C.T @ omega).ravel())
 
     def gyroscopic_moment(self, omega, qd, B):
         """2 int rho u_bar x (w x N_bar q') [N m], hub axes."""

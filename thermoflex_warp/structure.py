@@ -23,6 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .assembly import PatternStack
 from .flexbody import FlexiblePlate, skew
 from .mesh import PlateMesh
 from .plate_fe import PlateFE
@@ -51,11 +52,12 @@ class PlateStiffening:
             E = np.zeros((3, 3))
             E[i, j] = E[j, i] = 1.0
             loads.append(-np.einsum("ij,ijk->k", E, body.B0))
-        self.unit = []
+        unit = []
         for F in loads:
             F = F.copy()
             F[dirs == 2] = 0.0                          # only the in-plane components load the membrane
-            self.unit.append(self._kg_of_membrane_load(F[self.mem], thermal=False))
+            unit.append(self._kg_of_membrane_load(F[self.mem], thermal=False))
+        self.unit = PatternStack(unit)
 
     def _kg_of_membrane_load(self, Fm, thermal):
         fe = self.body.fe
@@ -72,12 +74,7 @@ class PlateStiffening:
         return np.concatenate([a_P, wd_P, [W[i, j] for i, j in SYM_PAIRS]])
 
     def inertial(self, a_P, wd_P, w_P):
-        c = self.coefficients(a_P, wd_P, w_P)
-        out = sp.csr_matrix((self.body.nf, self.body.nf))
-        for ck, Kk in zip(c, self.unit):
-            if ck != 0.0 and Kk.nnz:
-                out = out + ck * Kk
-        return out
+        return self.unit.combine(self.coefficients(a_P, wd_P, w_P))
 
     def thermal(self, T):
         """Kg of the thermal membrane state for the (T0, T1) field T of this plate (sets fe.NT)."""
@@ -201,12 +198,7 @@ class Structure:
         for b in self.bodies:
             wP = b.C.T @ w
             W = np.outer(wP, wP) - (wP @ wP) * np.eye(3)
-            Kc = sp.csr_matrix((b.nf, b.nf))
-            for i in range(3):
-                for j in range(3):
-                    if W[i, j] != 0.0 and b.S[i][j].nnz:
-                        Kc = Kc + W[i, j] * b.S[i][j]
-            blocks.append(Kc)
+            blocks.append(b.S_stack.combine(W.ravel()))
         return sp.block_diag(blocks, format="csr")
 
     def thermal_loads(self, T_plates):
