@@ -53,11 +53,6 @@ def cmd_run(args):
     from .simulation import Simulation
     case = _load(args.case, args.sets)
     thermal_only = args.thermal_only
-    if not thermal_only and not args.mechanical_only:
-        print("thermoflex: note: the coupled rigid-flexible-thermal step is not built yet; running "
-              "thermal-only (plates rigid, attitude as the case says); --mechanical-only runs the structure",
-              file=sys.stderr)
-        thermal_only = True
     out = Path(args.output) if args.output else Path("thermoflex-out") / case.name
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

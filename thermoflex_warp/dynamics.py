@@ -46,6 +46,21 @@ class SecondOrderAlpha:
         return 0.25 * (1.0 - self.alpha_m + self.alpha_f) ** 2
 
 
+class BorderedMass:
+    """The mass matrix [[Mrr, Mrf], [Mrf^T, M_ff]] kept as blocks (dense 6-row border + sparse)."""
+
+    def __init__(self, Mrr, Mrf, Mff):
+        self.Mrr, self.Mrf, self.Mff = Mrr, Mrf, Mff
+
+    def __matmul__(self, a):
+        ar, af = a[:6], a[6:]
+        return np.concatenate([self.Mrr @ ar + self.Mrf @ af, self.Mrf.T @ ar + self.Mff @ af])
+
+    def sparse(self):
+        return sp.bmat([[sp.csr_matrix(self.Mrr), sp.csr_matrix(self.Mrf)],
+                        [sp.csr_matrix(self.Mrf.T), self.Mff]], format="csr")
+
+
 @dataclass
 class MechState:
     """Everything the structural integrator carries (true accelerations: Chung-Hulbert form)."""
@@ -113,6 +128,8 @@ class StructuralStepper:
 
     def _solve_accelerations(self, s):
         M, Q = self._mass_and_forces(s, s.t, s.Rdd, s.wd)[:2]
+        if isinstance(M, BorderedMass):
+            M = M.sparse()
         return spla.spsolve(M.tocsc(), Q)
 
     # ------------------------------------------------------------------ equations
@@ -132,8 +149,7 @@ class StructuralStepper:
         tau = self.torque(t, s.A, s.w) if self.torque is not None else None
         QR, Qw = st.rigid_forces(s.A, s.w, s.q, s.qd, Bs, S, I, Sb, tau)
         Mrr, Mrf = st.rigid_block(s.A, S, I, Mwf, Sb)
-        M = sp.bmat([[sp.csr_matrix(Mrr), sp.csr_matrix(Mrf)], [sp.csr_matrix(Mrf.T), st.M_ff]], format="csr")
-        return M, np.concatenate([QR, Qw, Qf]), (Mrr, Mrf, Kg, I)
+        return BorderedMass(Mrr, Mrf, st.M_ff), np.concatenate([QR, Qw, Qf]), (Mrr, Mrf, Kg, I)
 
     # ------------------------------------------------------------------ one step
     def step(self, s: MechState, h: float, step_index=None) -> tuple:

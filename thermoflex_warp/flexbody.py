@@ -59,6 +59,7 @@ class FlexiblePlate:
             self.B0[i, 1] += ym[i]
         self.M = fe.reduce(fe.M).tocsr()
         self.K = fe.reduce(fe.K).tocsr()
+        self.S_all = sp.vstack([self.S[i][j] for i in range(3) for j in range(3)], format="csr")  # (9 nf, nf)
         L, W = float(length), float(width)
         self.mass = fe.mass
         self.s0 = self.mass * np.array([0.5 * L, 0.0, 0.0])
@@ -69,12 +70,7 @@ class FlexiblePlate:
     # ------------------------------------------------------------------ invariants at q
     def B(self, q):
         """B_ij(q), shape (3, 3, nf)."""
-        out = self.B0.copy()
-        for i in range(3):
-            for j in range(3):
-                if self.S[i][j].nnz:
-                    out[i, j] += self.S[i][j] @ q
-        return out
+        return self.B0 + (self.S_all @ q).reshape(3, 3, self.nf)
 
     def first_moment(self, q):
         """int rho u_bar [kg m], hub axes."""
@@ -84,7 +80,7 @@ class FlexiblePlate:
         """int rho rho_P rho_P^T [kg m^2], plate axes."""
         B = self.B(q) if B is None else B
         P = np.einsum("jik,k->ij", self.B0, q)      # P_ij = int rho rho0_i (N q)_j = q . B0_ji
-        Q = np.array([[q @ (self.S[i][j] @ q) if self.S[i][j].nnz else 0.0 for j in range(3)] for i in range(3)])
+        Q = (B - self.B0) @ q                       # Q_ij = q^T S_ij q
         return self.J00 + P + P.T + Q
 
     def inertia(self, q, B=None):

@@ -1,9 +1,11 @@
 """Simulation.run: the time loop, the recorder and the results.
 
-Today the thermal-only run is built (DESIGN.md issue 2): the plate temperatures over the
-orbit with the structure held rigid and the attitude as the case says (prescribed
-profiles; free or controlled attitude of the rigid satellite).  The coupled structure
-arrives with the structure and coupling work.
+Three kinds of run:
+- coupled (default): attitude, elastic plates and T0/T1 fields, one staggered iteration
+  converged inside each step (coupled.py);
+- thermal-only: the plate temperatures with the structure rigid and the attitude as the
+  case says (prescribed profile, or the rigid satellite's free or controlled motion);
+- mechanical-only: the structure with thermal loads off.
 """
 import time
 import warnings
@@ -46,16 +48,13 @@ def time_grid(t0, t1, dt, events=()):
 class Simulation:
     """A run of a :class:`~thermoflex_warp.config.Case` on a Warp device.
 
-    ``thermal_only=True``: temperatures with the structure rigid (today's run).
+    ``thermal_only=True``: temperatures with the structure rigid; ``mechanical_only=True``:
+    the structure without thermal loads; neither: the coupled run.
     """
 
     def __init__(self, case, device=None, coupling=None, thermal_only=False, mechanical_only=False):
         if thermal_only and mechanical_only:
             raise CaseError("run", "thermal-only and mechanical-only", "one of them")
-        if not thermal_only and not mechanical_only:
-            raise NotImplementedError(
-                "the coupled rigid-flexible-thermal step is not built yet; run with thermal_only=True "
-                "(--thermal-only) or mechanical_only=True (--mechanical-only)")
         self.case = case
         self.mechanical_only = mechanical_only
         self.device = resolve_device(device or case.solver.device)
@@ -69,13 +68,15 @@ class Simulation:
         self.t = 0.0
         self.step_index = 0
         self.warnings = []
-        if mechanical_only:
+        self.mech = None
+        if not thermal_only:
             from .config import check_time_step
             from .mechanical import MechanicalModel
             check_time_step(case, self.dt)
             with wp.ScopedDevice(self.device):
                 self.mech = MechanicalModel(case, self.orbit, self.attitude, self.device)
-            return
+            if mechanical_only:
+                return
         with wp.ScopedDevice(self.device):
             self.meshes = [PlateMesh.from_plate(p) for p in case.plates]
             self.heaters = [PlateHeating(m, p, case.environment, self.device) for m, p in zip(self.meshes, case.plates)]
@@ -92,6 +93,16 @@ class Simulation:
         self.step_index = 0
         self.T = self.thermal.initial(float(case.thermal.initial_temperature))
         self.V = None
+        self.coupled = None
+        if self.mech is not None:
+            from .coupled import CoupledStep
+            self.coupled = CoupledStep(self)
+
+    @property
+    def kind(self) -> str:
+        if self.thermal_only:
+            return "thermal-only"
+        return "mechanical-only" if self.mechanical_only else "coupled"
 
     # -------------------------------------------------------------- checks
     def _check_stiffness(self):
@@ -110,25 +121,32 @@ class Simulation:
 
     # -------------------------------------------------------------- physics
     def attitude_at(self, t):
-        """(nominal A, computed A, computed omega) at t."""
+        """(nominal A, computed A, computed omega) at t (computed: the current structural state in a
+        coupled run, the rigid satellite's attitude in a thermal-only run)."""
         A_nom, _ = self.attitude.nominal(t)
+        if self.mech is not None and abs(self.mech.state.t - t) < 1e-12:
+            return A_nom, self.mech.state.A, self.mech.state.w
         A, w = self.attitude.rigid(t)
         return A_nom, A, w
 
     def heating_params(self, t):
+        """(environment, per-plate kernel parameters, per-plate slope fields or None) at time t."""
         env = self.orbit.environment(t)
         A_nom, A, _ = self.attitude_at(t)
         A_heat, deformed = heating_view(self.coupling, A_nom, A)
-        return env, [h.params(env, A_heat, deformed) for h in self.heaters]
+        slopes = [None] * len(self.heaters)
+        if deformed and self.coupled is not None and abs(self.mech.state.t - t) < 1e-12:
+            slopes = self.coupled.slopes(self.mech.state.q)
+        return env, [h.params(env, A_heat, deformed) for h in self.heaters], slopes
 
     def _residual_factory(self):
         cache = {}
 
         def residual(T, t):
             if cache.get("t") != t:
-                _, params = self.heating_params(t)
+                _, params, slopes = self.heating_params(t)
                 cache["t"] = t
-                cache["fluxes"] = [h.element_fluxes(p) for h, p in zip(self.heaters, params)]
+                cache["fluxes"] = [h.element_fluxes(p, sl) for h, p, sl in zip(self.heaters, params, slopes)]
             return self.thermal.residual_tangent(T, cache["fluxes"])
         return residual
 
@@ -136,18 +154,22 @@ class Simulation:
         """Steady T0/T1 (dof vector) for the fluxes frozen at time t [s] (default: now)."""
         t = self.t if t is None else float(t)
         with wp.ScopedDevice(self.device):
-            _, params = self.heating_params(t)
-            fluxes = [h.element_fluxes(p) for h, p in zip(self.heaters, params)]
+            _, params, slopes = self.heating_params(t)
+            fluxes = [h.element_fluxes(p, sl) for h, p, sl in zip(self.heaters, params, slopes)]
             return self.thermal.solve_steady(fluxes, self.T)
 
     # -------------------------------------------------------------- recorder
     def _record(self, rec, t, iterations):
-        env, params = self.heating_params(t)
+        env, params, slopes = self.heating_params(t)
         A_nom, A, w = self.attitude_at(t)
-        rec["time"].append(t)
-        rec["illumination"].append(env.f_sun)
+        if self.mech is not None:
+            self.mech.record(rec, iterations)
+        else:
+            rec["time"].append(t)
+        rec.setdefault("illumination", []).append(env.f_sun)
         tm, td, tmax, tmin, fl = [], [], [], [], []
-        for p, h, prm, Tp, (nodes, wts) in zip(self.plates, self.heaters, params, self.thermal.split(self.T), self._tips):
+        for p, h, prm, sl, Tp, (nodes, wts) in zip(self.plates, self.heaters, params, slopes,
+                                                   self.thermal.split(self.T), self._tips):
             T0 = float(wts @ Tp[2 * nodes])
             T1 = float(wts @ Tp[2 * nodes + 1])
             tm.append(T0)
@@ -155,22 +177,23 @@ class Simulation:
             top, bot = p.face_temperatures(Tp)
             tmax.append(max(top.max(), bot.max()))
             tmin.append(min(top.min(), bot.min()))
-            fl.append(h.point_fluxes(prm)[0])
+            fl.append(h.point_fluxes(prm, sl)[0])
         fl = np.array(fl)  # (plate, 6)
-        rec["tip_temperature_mean"].append(tm)
-        rec["tip_temperature_difference"].append(td)
-        rec["temperature_max"].append(tmax)
-        rec["temperature_min"].append(tmin)
-        rec["tip_flux_solar"].append(fl[:, 0:2].T)
-        rec["tip_flux_albedo"].append(fl[:, 2:4].T)
-        rec["tip_flux_ir"].append(fl[:, 4:6].T)
-        rec["attitude_quaternion"].append(matrix_to_quat(A))
-        rec["angular_velocity"].append(w)
-        rec["attitude_error_deg"].append(rotation_angle_deg(A_nom, A))
-        rec["angular_momentum"].append(self.attitude.angular_momentum(A, w))
-        rec["newton_iterations"].append(iterations)
+        rec.setdefault("tip_temperature_mean", []).append(tm)
+        rec.setdefault("tip_temperature_difference", []).append(td)
+        rec.setdefault("temperature_max", []).append(tmax)
+        rec.setdefault("temperature_min", []).append(tmin)
+        rec.setdefault("tip_flux_solar", []).append(fl[:, 0:2].T)
+        rec.setdefault("tip_flux_albedo", []).append(fl[:, 2:4].T)
+        rec.setdefault("tip_flux_ir", []).append(fl[:, 4:6].T)
+        if self.mech is None:
+            rec["attitude_quaternion"].append(matrix_to_quat(A))
+            rec["angular_velocity"].append(w)
+            rec["attitude_error_deg"].append(rotation_angle_deg(A_nom, A))
+            rec["angular_momentum"].append(self.attitude.angular_momentum(A, w))
+            rec["newton_iterations"].append(iterations)
         if self.case.output.fields:
-            for i, Tp in enumerate(self.thermal.split(self.T)):
+            for i, Tp in enumerate(self.thermal.split(self.T)):  # nodal fields
                 rec.setdefault(f"nodal_T0_plate{i}", []).append(Tp[0::2].copy())
                 rec.setdefault(f"nodal_T1_plate{i}", []).append(Tp[1::2].copy())
 
@@ -195,15 +218,20 @@ class Simulation:
                                    "temperature_max", "temperature_min", "tip_flux_solar", "tip_flux_albedo",
                                    "tip_flux_ir", "attitude_quaternion", "angular_velocity", "attitude_error_deg",
                                    "angular_momentum", "newton_iterations")}
+            if self.mech is not None:
+                rec = {}
             self._record(rec, self.t, 0)
-            bar = Progress(self.t, t_end, "thermal" if self.thermal_only else "run", enabled=progress)
+            bar = Progress(self.t, t_end, "thermal" if self.thermal_only else "coupled", enabled=progress)
             total_it, max_it = 0, 0
             every = int(self.case.output.every)
             for k, t1 in enumerate(grid):
                 dt = t1 - self.t
-                self.T, self.V, it = self.integrator.step(
-                    self.T, self.V, self.t, dt, self.thermal.C, residual, self._scale,
-                    tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=self.step_index + 1)
+                if self.coupled is not None:
+                    it = self.coupled.step(dt, self.step_index + 1)
+                else:
+                    self.T, self.V, it = self.integrator.step(
+                        self.T, self.V, self.t, dt, self.thermal.C, residual, self._scale,
+                        tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=self.step_index + 1)
                 self.t = float(t1)
                 self.step_index += 1
                 total_it += it
@@ -238,7 +266,7 @@ class Simulation:
     def _results(self, rec, t_end, wall0, steps, total_it, max_it):
         arrays = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
         arrays["newton_iterations"] = arrays["newton_iterations"].astype(np.int32)
-        kind = "thermal-only" if self.thermal_only else ("mechanical-only" if self.mechanical_only else "coupled")
+        kind = self.kind
         meta = {
             "case_name": self.case.name, "case": self.case.to_dict(), "run_kind": kind, "coupling": self.coupling,
             "device": self.device, "wall_time_s": time.perf_counter() - wall0,

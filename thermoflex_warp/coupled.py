@@ -1,0 +1,107 @@
+"""The coupled rigid-flexible-thermal step: a staggered iteration converged inside each step.
+
+Per step t_n -> t_n + h, with both schemes balanced at the same instant
+t_mid = t_n + h/(1 + rho_inf) and the same weight w = 1/(1 + rho_inf) on the new state:
+
+    repeat
+        heating at t_mid from the structural mid-state (attitude A_mid; slopes of q_mid for `full`)
+        thermal generalised-alpha step (Newton on the radiation)     -> T_{n+1},  T_mid = T_n + w (T_{n+1} - T_n)
+        thermal loads f_T(T_mid) and thermal prestress Kg_T(T_mid)
+        structural generalised-alpha step (Newton)                   -> q_{n+1}, A_{n+1}, ...
+    until T_{n+1} and q_{n+1} change by less than the tolerance
+
+The converged iterate is the solution of the monolithic coupled step (the same equations
+at the same instants); see docs/coupling.md for why this form was chosen.  With the
+`uncoupled` model the heating does not depend on the structure and one pass is exact.
+"""
+import numpy as np
+import warp as wp
+
+from .attitude import matrix_to_rotvec, rotvec_to_matrix
+from .heating import heating_view
+from .integrator import ConvergenceError
+
+
+class CoupledStep:
+    def __init__(self, sim, max_outer=12):
+        self.sim = sim
+        self.max_outer = max_outer
+        self.w_mid = 1.0 / (1.0 + sim.integrator.rho_inf)
+        self._slopes = [wp.zeros((m.n_nodes, 4), dtype=wp.float64, device=sim.device) for m in sim.meshes]
+        self.last_outer = 0
+
+    # ------------------------------------------------------------------ helpers
+    def slopes(self, q):
+        """Device slope fields (w, w_x, w_y, w_xy per node) of the elastic coordinates q."""
+        for arr, host in zip(self._slopes, self.sim.mech.structure.nodal_slopes(q)):
+            arr.assign(host)
+        return self._slopes
+
+    def fluxes(self, t, A_comp, q):
+        """Element fluxes at time t for the computed attitude and deflection (device arrays per plate)."""
+        sim = self.sim
+        env = sim.orbit.environment(t)
+        A_nom, _ = sim.attitude.nominal(t)
+        A_heat, deformed = heating_view(sim.coupling, A_nom, A_comp)
+        slopes = self.slopes(q) if deformed else [None] * len(sim.heaters)
+        out = []
+        for h, sl in zip(sim.heaters, slopes):
+            out.append(h.element_fluxes(h.params(env, A_heat, deformed), sl))
+        return out, env, (A_heat, deformed, slopes)
+
+    def _mid(self, s, trial, h):
+        w = self.w_mid
+        if trial is None:                       # predictor: constant rates
+            return s.A @ rotvec_to_matrix(w * h * s.w), s.q + w * h * s.qd
+        dth = matrix_to_rotvec(s.A.T @ trial.A)
+        return s.A @ rotvec_to_matrix(w * dth), s.q + w * (trial.q - s.q)
+
+    # ------------------------------------------------------------------ the step
+    def step(self, h, step_index):
+        sim = self.sim
+        mech, th = sim.mech, sim.thermal
+        s = mech.state
+        T_n, V_n = sim.T, sim.V
+        t_mid = s.t + self.w_mid * h
+        scale = sim._scale
+        tol = float(sim.case.solver.tolerance)
+        trial, T1_prev, q1_prev = None, None, None
+        stiff = mech.structure.stiffening
+        it_total = 0
+        for outer in range(1, self.max_outer + 1):
+            A_mid, q_mid = self._mid(s, trial, h)
+            fluxes, _, _ = self.fluxes(t_mid, A_mid, q_mid)
+            T1, V1, it_t = sim.integrator.step(
+                T_n, V_n, s.t, h, th.C, lambda T, t: th.residual_tangent(T, fluxes), scale,
+                tol=tol, max_iter=int(sim.case.solver.max_iterations), step_index=step_index)
+            T_mid = T_n + self.w_mid * (T1 - T_n)
+            parts = th.split(T_mid)
+            f_T = mech.structure.thermal_loads(parts)
+            Kg_T = None
+            if stiff:
+                import scipy.sparse as sp
+                Kg_T = sp.block_diag([st.thermal(Tp) for st, Tp in zip(mech.structure.stiff, parts)], format="csr")
+            mech.stepper.f_ext = lambda t, st_, f=f_T: f
+            mech.stepper.kg_thermal = lambda t, st_, K=Kg_T: K
+            trial, it_s = mech.stepper.step(s, h, step_index)
+            it_total += it_t + it_s
+            if sim.coupling == "uncoupled":
+                break
+            if T1_prev is not None:
+                dT = float(np.max(np.abs(scale * (T1 - T1_prev))))
+                dq = float(np.max(np.abs(trial.q - q1_prev))) if trial.q.size else 0.0
+                Tref = max(float(np.max(np.abs(scale * T1))), 1.0)
+                qref = max(float(np.max(np.abs(trial.q))) if trial.q.size else 0.0, 1e-9)
+                dA = float(np.linalg.norm(matrix_to_rotvec(trial.A.T @ A1_prev)))
+                if dT <= tol * Tref and dq <= tol * qref and dA <= tol * max(float(np.linalg.norm(s.w)) * h, 1e-12):
+                    break
+            T1_prev, q1_prev, A1_prev = T1, trial.q.copy(), trial.A.copy()
+        else:
+            raise ConvergenceError(
+                f"coupled iteration did not converge at t = {s.t + h:.6g} s (step {step_index}) in "
+                f"{self.max_outer} passes; reduce solver.dt", t=s.t + h, step=step_index,
+                quantity="coupled thermal-structural iteration")
+        mech.state = trial
+        sim.T, sim.V = T1, V1
+        self.last_outer = outer
+        return it_total
