@@ -41,3 +41,14 @@ def test_cuda_plate_operators_and_structural_run_match_cpu():
         out[d] = (fe.K.toarray(), fe.M.toarray(), f, Kt.toarray(), s.q, s.w)
     for a, b in zip(out["cpu"], out["cuda:0"]):
         assert np.max(np.abs(a - b)) <= 1e-10 * max(np.max(np.abs(a)), 1e-300)
+
+
+@requires_cuda
+def test_cuda_coupled_run_matches_cpu():
+    """A short coupled (full model) run: same kernels and gather order on both devices."""
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [6, 3], "attitude.angular_velocity": [0.0, 0.02, 0.01]})
+    r = {d: Simulation(case, device=d).run(t_end=1.0, progress=False) for d in ("cpu", "cuda:0")}
+    for name in ("tip_deflection", "tip_temperature_mean", "tip_temperature_difference", "angular_velocity",
+                 "tip_flux_solar"):
+        a, b = r["cpu"][name], r["cuda:0"][name]
+        assert np.max(np.abs(a - b)) <= 1e-10 * max(np.max(np.abs(a)), 1e-300), name
