@@ -333,8 +333,9 @@ def test_rigid_mass_properties_plate_along_x(base_case):
     """One plate along hub +x (root (0.6, 0, 0), normal -z): m = m_hub + rho L W h; the
     centre of mass at m_p (0.6 + L/2) / m on x; about it, with the two-body parallel-axis
     term mu d^2 (mu = m_hub m_p / m, d = 0.6 + L/2):
-    Ixx = I_hub,xx + m_p (W^2 + h^2)/12, Iyy = I_hub,yy + m_p (L^2 + h^2)/12 + mu d^2,
-    Izz = I_hub,zz + m_p (L^2 + W^2)/12 + mu d^2, no products.  Exact to round-off (1e-12)."""
+    Ixx = I_hub,xx + m_p W^2/12, Iyy = I_hub,yy + m_p L^2/12 + mu d^2,
+    Izz = I_hub,zz + m_p (L^2 + W^2)/12 + mu d^2, no products (mid-surface plate: no h^2 terms,
+    as in the flexible model).  Exact to round-off (1e-12)."""
     case = base_case.override({"plate.0.length": 1.5, "plate.0.width": 0.8, "plate.0.thickness": 0.01,
                                "hub.mass": 200.0, "hub.inertia": [[90.0, 0, 0], [0, 80.0, 0], [0, 0, 70.0]]})
     L, W, h, rho, mh = 1.5, 0.8, 0.01, 2700.0, 200.0
@@ -344,16 +345,17 @@ def test_rigid_mass_properties_plate_along_x(base_case):
     d = 0.6 + L / 2
     assert np.allclose(com, [mp * d / (mh + mp), 0.0, 0.0], rtol=1e-14, atol=1e-15)
     mu = mh * mp / (mh + mp)
-    ref = np.diag([90.0 + mp * (W ** 2 + h ** 2) / 12,
-                   80.0 + mp * (L ** 2 + h ** 2) / 12 + mu * d * d,
+    ref = np.diag([90.0 + mp * W ** 2 / 12,
+                   80.0 + mp * L ** 2 / 12 + mu * d * d,
                    70.0 + mp * (L ** 2 + W ** 2) / 12 + mu * d * d])
     assert np.allclose(I, ref, rtol=1e-13, atol=1e-12)
 
 
 def _quadrature_inertia(case):
     """Independent reference: the hub as a point-mass-plus-inertia at the origin, each plate
-    integrated over its box with 2-point Gauss-Legendre per axis (exact for the quadratic
-    integrand r r^T), all about the system centre of mass."""
+    integrated over its mid-surface with 2-point Gauss-Legendre per axis (exact for the quadratic
+    integrand r r^T; the mass of the thickness sits on the mid-surface, as in the flexible
+    model), all about the system centre of mass."""
     g, gw = np.polynomial.legendre.leggauss(2)
     pts, wts = [np.zeros(3)], [float(case.hub.mass)]
     Isum = np.array(case.hub.inertia, dtype=float)
@@ -364,7 +366,7 @@ def _quadrature_inertia(case):
         y = np.cross(z, x)
         for a, wa in zip(g, gw):
             for b, wb in zip(g, gw):
-                for c, wc in zip(g, gw):
+                for c, wc in ((0.0, 2.0),):
                     s = pl.length * (a + 1) / 2
                     p = np.asarray(pl.root, float) + s * x + (pl.width * b / 2) * y + (pl.thickness * c / 2) * z
                     pts.append(p)

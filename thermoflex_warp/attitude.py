@@ -105,8 +105,9 @@ def spin_up_angle(t, rate, duration):
 def rigid_mass_properties(case):
     """(mass [kg], centre of mass [m, hub axes], inertia about it [kg m^2, hub axes]) with rigid plates.
 
-    The hub axes' origin is the hub centre of mass; each plate is a uniform rectangle of
-    thickness h (thin-plate inertia including h^2 terms).
+    The hub axes' origin is the hub centre of mass; each plate is a uniform rectangle on its
+    mid-surface (no h^2 terms, as in the flexible model, so that the rigid nominal attitude and the
+    flexible model share one inertia).
     """
     m_h = float(case.hub.mass)
     parts = [(m_h, np.zeros(3), np.array(case.hub.inertia, dtype=float))]
@@ -115,8 +116,8 @@ def rigid_mass_properties(case):
         m = mat.density * pl.length * pl.width * pl.thickness
         C = plate_axes(pl.span_axis, pl.normal_axis)
         c = np.asarray(pl.root, dtype=float) + C @ np.array([0.5 * pl.length, 0.0, 0.0])
-        L, W, h = pl.length, pl.width, pl.thickness
-        Ip = (m / 12.0) * np.diag([W ** 2 + h ** 2, L ** 2 + h ** 2, L ** 2 + W ** 2])
+        L, W = pl.length, pl.width
+        Ip = (m / 12.0) * np.diag([W ** 2, L ** 2, L ** 2 + W ** 2])
         parts.append((m, c, C @ Ip @ C.T))
     M = sum(p[0] for p in parts)
     com = sum(p[0] * p[1] for p in parts) / M

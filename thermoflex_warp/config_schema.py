@@ -442,6 +442,7 @@ class Solver:
     dt: float = _f(0.05, positive("s"))
     t_end: float = _f(600.0, positive("s"))
     thermal_dt: float | None = _f(None, positive("s"))
+    thermal_t_end: float | None = _f(None, positive("s"))
     rho_inf: float = _f(0.6, fraction())
     tolerance: float = _f(1e-8, number("(0, 1) [-]", lambda x: 0.0 < x < 1.0))
     max_iterations: int = _f(30, integer("an integer >= 1", lambda x: x >= 1))

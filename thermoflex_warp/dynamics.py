@@ -145,7 +145,7 @@ class StructuralStepper:
         Qf = st.elastic_forces(s.w, s.q, s.qd, Bs, Kg, fext)
         if self.mode == "prescribed":
             Qf = Qf - Mwf.T @ wd - Sb.T @ (s.A.T @ Rdd)
-            return st.M_ff, Qf
+            return st.M_ff, Qf, (None, None, Kg, None)
         tau = self.torque(t, s.A, s.w) if self.torque is not None else None
         QR, Qw = st.rigid_forces(s.A, s.w, s.q, s.qd, Bs, S, I, Sb, tau)
         Mrr, Mrf = st.rigid_block(s.A, S, I, Mwf, Sb)
@@ -191,8 +191,7 @@ class StructuralStepper:
             if nr:
                 M, Q, (Mrr, Mrf, Kg, I) = self._mass_and_forces(mid, t_f, a_m[:3], a_m[3:6])
             else:
-                M, Q = self._mass_and_forces(mid, t_f, np.zeros(3), mid.wd)
-                Kg = None
+                M, Q, (_, _, Kg, _) = self._mass_and_forces(mid, t_f, np.zeros(3), mid.wd)
             r = M @ a_m - Q
             if not np.all(np.isfinite(r)):
                 raise ConvergenceError(f"structural residual is not finite at t = {t_f:.6g} s (step {step_index})",
@@ -212,8 +211,9 @@ class StructuralStepper:
             a1 = a1 + da
             dq = b * h * h * np.abs(da[nr:])
             change = float(dq.max()) if dq.size else 0.0
-            if nr:
-                change = max(change, b * h * h * float(np.abs(da[3:6]).max()) * self._length)
+            if nr:   # rotation (times a length) and hub translation corrections, metres
+                change = max(change, b * h * h * float(np.abs(da[3:6]).max()) * self._length,
+                             b * h * h * float(np.abs(da[:3]).max()))
             if change <= self.tol * max(ref, float(np.max(np.abs(trial.q))) if trial.q.size else 0.0, 1e-9):
                 trial, _ = self._states(s, a_n, a1, h, t_f)
                 return trial, it

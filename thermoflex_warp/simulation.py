@@ -57,6 +57,12 @@ class Simulation:
             raise CaseError("run", "thermal-only and mechanical-only", "one of them")
         self.case = case
         self.mechanical_only = mechanical_only
+        if case.structure.modes != 0 and not thermal_only:
+            raise CaseError("structure.modes", case.structure.modes,
+                            "0 (the full finite-element model; the reduced modal basis is not built yet)")
+        if case.solver.linear_solver != "direct":
+            raise CaseError("solver.linear_solver", case.solver.linear_solver,
+                            "'direct' (the device-resident Krylov solve is not built yet)")
         self.device = resolve_device(device or case.solver.device)
         self.coupling = coupling or case.coupling.model
         heating_view(self.coupling, np.eye(3), np.eye(3))  # validates the name
@@ -200,7 +206,10 @@ class Simulation:
     # -------------------------------------------------------------- run
     def run(self, t_end=None, progress=True) -> Results:
         """Integrate from the current time to ``t_end`` [s] (default ``solver.t_end``)."""
-        t_end = float(self.case.solver.t_end if t_end is None else t_end)
+        if t_end is None:
+            sol = self.case.solver
+            t_end = sol.thermal_t_end if (self.thermal_only and sol.thermal_t_end) else sol.t_end
+        t_end = float(t_end)
         if t_end <= self.t:
             raise CaseError("solver.t_end", t_end, f"> {self.t} s (the current time)")
         if self.mechanical_only:
