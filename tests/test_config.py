@@ -47,14 +47,14 @@ DEFAULTS = {
     "coupling": dict(model="full"),
     "structure": dict(geometric_stiffening=True, modes=0),
     "damping": dict(rayleigh_mass=0.0, rayleigh_stiffness=0.0),
-    "solver": dict(dt=0.05, t_end=600.0, thermal_dt=None, rho_inf=0.6, tolerance=1e-8,
+    "solver": dict(dt=0.05, t_end=600.0, thermal_dt=None, thermal_t_end=None, rho_inf=0.6, tolerance=1e-8,
                    max_iterations=30, device="cpu", linear_solver="direct"),
     "output": dict(every=1, fields=False, checkpoint_every=0),
 }
 PLATE_DEFAULTS = dict(root=(0.5, 0.0, 0.0), span_axis=(1.0, 0.0, 0.0),
                       normal_axis=(0.0, 0.0, 1.0), mesh=(8, 4), top_absorptivity=0.80,
                       top_emissivity=0.85, bottom_absorptivity=0.30, bottom_emissivity=0.80,
-                      electrical_efficiency=0.0, cell_face="top", root_conductance=0.0)
+                      electrical_efficiency=0.0, cell_face="top", root_conductance=0.0, root_inplane="sliding")
 MATERIAL_DEFAULTS = dict(reference_temperature=293.15)
 
 
@@ -90,17 +90,17 @@ def test_bundled_case_loads_and_lists(case):
     assert case.material_of(0).conductivity_z == 167.0
 
 
-def test_bundled_case_starts_sunlit_and_covers_the_eclipse(case):
+def test_bundled_case_shows_the_eclipse_exit(case):
     """Cylindrical eclipse half-angle about u = 180 deg:
-    acos(sqrt(alt^2 + 2 R alt) / ((R + alt) cos beta)); the start (phase_deg) lies before
-    it and t_end reaches past its exit."""
+    acos(sqrt(alt^2 + 2 R alt) / ((R + alt) cos beta)); the default run starts in the
+    eclipse (phase_deg inside it) and t_end reaches past its exit by at least a minute."""
     o = case.orbit
     r = o.earth_radius + o.altitude
     half = math.degrees(math.acos(math.sqrt(o.altitude ** 2 + 2 * o.earth_radius * o.altitude)
                                   / (r * math.cos(math.radians(o.beta_deg)))))
     rate = math.degrees(math.sqrt(3.986004418e14 / r ** 3))  # deg/s
-    assert o.phase_deg < 180.0 - half
-    assert o.phase_deg + rate * case.solver.t_end > 180.0 + half
+    assert 180.0 - half < o.phase_deg < 180.0 + half
+    assert o.phase_deg + rate * (case.solver.t_end - 60.0) > 180.0 + half
 
 
 def test_bundled_case_defaults_where_not_given(case):
@@ -171,7 +171,7 @@ def test_override_nested_and_indexed(case):
     assert c.raw["plate"][0]["mesh"] == [4, 2]
     assert c.override({"plate.0.mesh.1": 3}).plates[0].mesh == (4, 3)
     # the original is untouched
-    assert case.plates[0].thickness == 0.002 and case.plates[0].mesh == (16, 8)
+    assert case.plates[0].thickness == 0.002 and case.plates[0].mesh == (8, 4)
     assert case.raw["plate"][0]["thickness"] == 0.002
     assert case.environment.fluxes == ("solar", "albedo", "earth_ir")
     assert c != case

@@ -13,7 +13,8 @@ from helpers import sun_facing_case
 
 
 def small(**kw):
-    base = {"plate.0.mesh": [4, 2], "solver.thermal_dt": 20.0, "solver.t_end": 400.0}
+    base = {"plate.0.mesh": [4, 2], "solver.thermal_dt": 20.0, "solver.t_end": 400.0, "solver.thermal_t_end": None,
+            "orbit.phase_deg": 60.0, "thermal.initial_temperature": 290.0}
     base.update(kw)
     return load_case("leo-solar-array").override(base)
 

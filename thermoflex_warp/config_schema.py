@@ -376,6 +376,7 @@ class Plate:
     electrical_efficiency: float = _f(0.0, number("[0, 1) [-]", lambda x: 0.0 <= x < 1.0))
     cell_face: str = _f("top", choice("top", "bottom"))
     root_conductance: float = _f(0.0, nonneg("W/(m K)"))
+    root_inplane: str = _f("sliding", choice("sliding", "clamped"))
 
     def _cross_check(self, path):
         limit = min(self.length, self.width)

@@ -29,6 +29,20 @@ class CoupledStep:
         self.w_mid = 1.0 / (1.0 + sim.integrator.rho_inf)
         self._slopes = [wp.zeros((m.n_nodes, 4), dtype=wp.float64, device=sim.device) for m in sim.meshes]
         self.last_outer = 0
+        f_T, Kg_T = self.thermal_loads(sim.T)
+        sim.mech.start_in_thermal_equilibrium(f_T, Kg_T)
+
+    def thermal_loads(self, T):
+        """(elastic load vector, thermal-prestress Kg or None) of the thermal dof vector T."""
+        sim = self.sim
+        parts = sim.thermal.split(T)
+        st = sim.mech.structure
+        f_T = st.thermal_loads(parts)
+        Kg_T = None
+        if st.stiffening:
+            import scipy.sparse as sp
+            Kg_T = sp.block_diag([ps.thermal(Tp) for ps, Tp in zip(st.stiff, parts)], format="csr")
+        return f_T, Kg_T
 
     # ------------------------------------------------------------------ helpers
     def slopes(self, q):
@@ -66,7 +80,6 @@ class CoupledStep:
         scale = sim._scale
         tol = float(sim.case.solver.tolerance)
         trial, T1_prev, q1_prev = None, None, None
-        stiff = mech.structure.stiffening
         it_total = 0
         for outer in range(1, self.max_outer + 1):
             A_mid, q_mid = self._mid(s, trial, h)
@@ -75,12 +88,7 @@ class CoupledStep:
                 T_n, V_n, s.t, h, th.C, lambda T, t: th.residual_tangent(T, fluxes), scale,
                 tol=tol, max_iter=int(sim.case.solver.max_iterations), step_index=step_index)
             T_mid = T_n + self.w_mid * (T1 - T_n)
-            parts = th.split(T_mid)
-            f_T = mech.structure.thermal_loads(parts)
-            Kg_T = None
-            if stiff:
-                import scipy.sparse as sp
-                Kg_T = sp.block_diag([st.thermal(Tp) for st, Tp in zip(mech.structure.stiff, parts)], format="csr")
+            f_T, Kg_T = self.thermal_loads(T_mid)
             mech.stepper.f_ext = lambda t, st_, f=f_T: f
             mech.stepper.kg_thermal = lambda t, st_, K=Kg_T: K
             trial, it_s = mech.stepper.step(s, h, step_index)

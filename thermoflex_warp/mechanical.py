@@ -33,6 +33,18 @@ class MechanicalModel:
             max_iter=int(sol.max_iterations))
         self.state = self.stepper.initial_state(attitude_model.A0, attitude_model.omega0)
 
+    def start_in_thermal_equilibrium(self, f_T, Kg_T=None):
+        """Start from the static deflection under the initial thermal loads (membrane expansion and
+        bending of the initial T0/T1 field), at rest relative to the hub, so that the run does not
+        begin with a thermal load step that no physical satellite sees."""
+        import scipy.sparse.linalg as spla
+        st = self.structure
+        K = st.K_ff if Kg_T is None else (st.K_ff + Kg_T)
+        q0 = spla.spsolve(K.tocsc(), f_T)
+        self.stepper.f_ext = lambda t, s, f=f_T: f
+        self.stepper.kg_thermal = lambda t, s, K=Kg_T: K
+        self.state = self.stepper.initial_state(self.attitude.A0, self.attitude.omega0, q0)
+
     def step(self, h, step_index=None):
         self.state, it = self.stepper.step(self.state, h, step_index)
         return it

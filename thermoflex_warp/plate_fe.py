@@ -5,8 +5,9 @@ pattern and gather (``assembly.FixedPattern``); the geometric stiffness and the 
 loads are re-assembled for new stress resultants or temperatures with the same pattern.
 
 Dof numbering: ``mesh.structural_element_dofs`` (6 per node: w, w_x, w_y, w_xy, u, v);
-``free`` lists the dofs off the clamped root (all six dofs of the root nodes are zero:
-w = w_x = 0 on x = 0, so also w_y = w_xy = 0 there; u = v = 0).
+``free`` lists the dofs off the root supports: w = w_x = 0 on x = 0 (so also w_y = w_xy = 0
+there) and u = 0 along the root; v = 0 along the root ("clamped") or at its midpoint only
+("sliding", default: the root edge may lengthen with temperature).
 """
 import numpy as np
 import scipy.sparse as sp
@@ -61,9 +62,17 @@ class PlateFE:
         same = self.direction[self.Ms.indices] == np.repeat(self.direction, np.diff(self.Ms.indptr))
         self.M = sp.csr_matrix((self.Ms.data * same, self.Ms.indices.copy(), self.Ms.indptr.copy()), shape=self.Ms.shape)
         self.M.eliminate_zeros()
-        root = np.zeros(m.n_nodes, dtype=bool)
-        root[m.root_nodes] = True
-        self.free = np.flatnonzero(~np.repeat(root, 6))
+        # root: w, w_x, w_y, w_xy and u held on the whole root edge; v held on the whole edge
+        # ("clamped") or only at the root midpoint ("sliding", the default: the root edge may
+        # lengthen, so that uniform heating is stress-free -- see docs/structure.md)
+        fixed = np.zeros((m.n_nodes, 6), dtype=bool)
+        fixed[m.root_nodes, :5] = True
+        self.root_inplane = getattr(plate, "root_inplane", "sliding")
+        if self.root_inplane == "clamped":
+            fixed[m.root_nodes, 5] = True
+        else:
+            fixed[m.root_nodes[m.ny // 2], 5] = True
+        self.free = np.flatnonzero(~fixed.ravel())
         self._Kg = wp.zeros((ne, 24, 24), dtype=wp.float64, device=device)
         self._fT = wp.zeros((ne, 24), dtype=wp.float64, device=device)
         self.NT = wp.zeros((ne, self.nq), dtype=wp.float64, device=device)
