@@ -156,6 +156,13 @@ class Simulation:
             return self.thermal.residual_tangent(T, cache["fluxes"])
         return residual
 
+    def prepare(self):
+        """Consistent initial temperature rate C V0 = -F(T0, t0) (done once, before the first step)."""
+        if self.V is None and not self.mechanical_only:
+            with wp.ScopedDevice(self.device):
+                F0, _ = self._residual_factory()(self.T, self.t)
+                self.V = self.integrator.initial_rate(self.thermal.C, F0)
+
     def steady_temperatures(self, t=None):
         """Steady T0/T1 (dof vector) for the fluxes frozen at time t [s] (default: now)."""
         t = self.t if t is None else float(t)
@@ -218,9 +225,7 @@ class Simulation:
         residual = self._residual_factory()
         sol = self.case.solver
         with wp.ScopedDevice(self.device):
-            if self.V is None:
-                F0, _ = residual(self.T, self.t)
-                self.V = self.integrator.initial_rate(self.thermal.C, F0)
+            self.prepare()
             events = self.orbit.shadow_crossings(self.t, t_end) if self.case.orbit.shadow == "cylindrical" else ()
             grid = time_grid(self.t, t_end, self.dt, events)
             rec = {k: [] for k in ("time", "illumination", "tip_temperature_mean", "tip_temperature_difference",
