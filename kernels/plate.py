@@ -210,32 +210,41 @@ def membrane_resultants_kernel(
     U: wp.array(dtype=wp.float64),
     NT: wp.array2d(dtype=wp.float64),
     qp: wp.array2d(dtype=wp.float64),
+    qw: wp.array(dtype=wp.float64),
     p: PlateProps,
     N: wp.array3d(dtype=wp.float64),
 ):
-    """In-plane stress resultants N = A eps(u, v) - N_T (1, 1, 0) [N/m] at the points; U the nodal
-    structural dofs (6 per node), NT[e, q] the thermal resultant (zeros when thermal strain is off)."""
+    """In-plane stress resultants N = A eps(u, v) - N_T (1, 1, 0) [N/m], U the nodal structural dofs
+    (6 per node), NT[e, q] the thermal resultant at the points (zeros when thermal strain is off).
+
+    Evaluated at the element centre, where the bilinear element's strain is superconvergent (exact
+    for quadratic displacements, e.g. the free expansion under a linear temperature), and used as
+    a constant over the element: point values would carry O(h) spurious thermal stresses that the
+    geometric stiffness of a thin plate (buckling load ~ D / L^2) magnifies."""
     e = wp.tid()
     A11 = p.E * p.h / (wp.float64(1.0) - p.nu * p.nu)
     A12 = p.nu * A11
     A33 = p.E * p.h / (wp.float64(2.0) * (wp.float64(1.0) + p.nu))
+    s = wp.float64(0.5)
+    t = wp.float64(0.5)
+    ux = wp.float64(0.0)
+    uy = wp.float64(0.0)
+    vx = wp.float64(0.0)
+    vy = wp.float64(0.0)
+    for k in range(4):
+        n = conn[e, k]
+        gx = shape.bilinear_ds(s, t, k) / p.a
+        gy = shape.bilinear_dt(s, t, k) / p.b
+        ux += gx * U[6 * n + 4]
+        uy += gy * U[6 * n + 4]
+        vx += gx * U[6 * n + 5]
+        vy += gy * U[6 * n + 5]
+    nt = wp.float64(0.0)
     for q in range(qp.shape[0]):
-        s = qp[q, 0]
-        t = qp[q, 1]
-        ux = wp.float64(0.0)
-        uy = wp.float64(0.0)
-        vx = wp.float64(0.0)
-        vy = wp.float64(0.0)
-        for k in range(4):
-            n = conn[e, k]
-            gx = shape.bilinear_ds(s, t, k) / p.a
-            gy = shape.bilinear_dt(s, t, k) / p.b
-            ux += gx * U[6 * n + 4]
-            uy += gy * U[6 * n + 4]
-            vx += gx * U[6 * n + 5]
-            vy += gy * U[6 * n + 5]
-        N[e, q, 0] = A11 * ux + A12 * vy - NT[e, q]
-        N[e, q, 1] = A12 * ux + A11 * vy - NT[e, q]
+        nt += qw[q] * NT[e, q]          # the element mean of the bilinear N_T = its centre value
+    for q in range(qp.shape[0]):
+        N[e, q, 0] = A11 * ux + A12 * vy - nt
+        N[e, q, 1] = A12 * ux + A11 * vy - nt
         N[e, q, 2] = A33 * (uy + vx)
 
 
@@ -251,5 +260,5 @@ def launch_thermal_load(conn, T, qp, qw, props, f, NT, device):
     wp.launch(thermal_load_kernel, dim=conn.shape[0], inputs=[conn, T, qp, qw, props, f, NT], device=device)
 
 
-def launch_membrane_resultants(conn, U, NT, qp, props, N, device):
-    wp.launch(membrane_resultants_kernel, dim=conn.shape[0], inputs=[conn, U, NT, qp, props, N], device=device)
+def launch_membrane_resultants(conn, U, NT, qp, qw, props, N, device):
+    wp.launch(membrane_resultants_kernel, dim=conn.shape[0], inputs=[conn, U, NT, qp, qw, props, N], device=device)

@@ -36,6 +36,11 @@ def build_parser():
     md.add_argument("--json", action="store_true", help="print one JSON object")
     md.add_argument("--device", default=None, help="Warp device for the element kernels")
     _add_case_overrides(md)
+    sb = sub.add_parser("stability", help="linearised thermal-flutter analysis about the steady sunlit state")
+    sb.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+    sb.add_argument("--json", action="store_true", help="print one JSON object")
+    sb.add_argument("--device", default=None, help="Warp device for the kernels")
+    _add_case_overrides(sb)
     sub.add_parser("cases", help="list the bundled cases")
     return ap
 
@@ -89,6 +94,23 @@ def cmd_modes(args):
     return 0
 
 
+def cmd_stability(args):
+    import json
+    from .stability import stability
+    case = _load(args.case, args.sets)
+    out = stability(case, device=args.device)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"{case.name}: {'stable' if out['stable'] else 'UNSTABLE (thermal flutter)'}")
+    print(f"  largest growth rate {out['max_growth_rate']:.4g} 1/s at {out['frequency_hz']:.4g} Hz")
+    print(f"  critical Rayleigh stiffness damping b_K = {out['critical_rayleigh_stiffness']:.4g} s "
+          f"(case: {case.damping.rayleigh_stiffness:.4g} s)")
+    print(f"  single mode: K = {out['single_mode_gain']:.4g}, tau = {out['thermal_time_constant']:.4g} s, "
+          f"omega tau = {out['omega_tau']:.3g}, growth {out['single_mode_growth_rate']:.4g} 1/s")
+    return 0
+
+
 def cmd_cases(args):
     from .config import list_cases
     from .defaults import DEFAULT_CASE
@@ -112,6 +134,8 @@ def main(argv=None):
             return cmd_cases(args)
         if args.command == "modes":
             return cmd_modes(args)
+        if args.command == "stability":
+            return cmd_stability(args)
     except CaseError as exc:
         print(f"thermoflex: invalid case: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -107,7 +107,7 @@ class PlateFE:
         last thermal_load() call when ``thermal`` (else zero)."""
         self._U.assign(np.ascontiguousarray(U, dtype=np.float64))
         NT = self.NT if thermal else wp.zeros_like(self.NT)
-        kp.launch_membrane_resultants(self.conn, self._U, NT, self.qp, self.props, self._N, self.device)
+        kp.launch_membrane_resultants(self.conn, self._U, NT, self.qp, self.qw, self.props, self._N, self.device)
         return self._N
 
     def clamped_modes(self, count=6):

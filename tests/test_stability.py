@@ -1,0 +1,97 @@
+"""Linearised thermal-flutter analysis against the single-mode cubic and the coupled transient
+(DESIGN.md sections 2 'Stability' and 4)."""
+import json
+
+import numpy as np
+import pytest
+
+from thermoflex_warp import load_case
+from thermoflex_warp.cli import main
+from thermoflex_warp.simulation import Simulation
+from thermoflex_warp.stability import StabilityModel, critical_zeta, stability
+
+
+@pytest.fixture(scope="module")
+def flutter():
+    return stability("thermal-flutter")
+
+
+def test_flutter_case_is_near_the_boundary(flutter):
+    """The bundled case: full model unstable at its low damping, omega*tau ~ 1, K > 0 (lagging restoring)."""
+    assert not flutter["stable"] and flutter["max_growth_rate"] > 0
+    assert 0.7 < flutter["omega_tau"] < 1.4
+    assert flutter["single_mode_gain"] > 0
+    assert flutter["frequency_hz"] == pytest.approx(flutter["mode_frequency_hz"], rel=0.02)
+
+
+def test_full_analysis_agrees_with_the_single_mode_cubic(flutter):
+    """Where the first mode dominates, the growth rate and the critical damping of the full linearised
+    system agree with the cubic tau s^3 + (1 + 2 zeta w tau) s^2 + (2 zeta w + w^2 tau) s + w^2 (1 + K) = 0
+    and its neutral damping 4 w tau zeta^2 + 2 (1 + w^2 tau^2) zeta - w tau K = 0.  The reduction keeps
+    one mode and the gradient's time constant only (the slow mean temperature, the higher modes and
+    the spanwise shape of the heating change are left out): agreement within 25 % (growth) and 15 %
+    (critical damping)."""
+    assert flutter["single_mode_growth_rate"] == pytest.approx(flutter["max_growth_rate"], rel=0.25)
+    assert flutter["single_mode_critical_rayleigh_stiffness"] == pytest.approx(
+        flutter["critical_rayleigh_stiffness"], rel=0.15)
+
+
+def test_cubic_criterion_is_its_own_neutral_point():
+    """At zeta = critical_zeta the cubic has a root on the imaginary axis (Routh-Hurwitz boundary)."""
+    w, tau, K = 1.3, 0.77, 0.05
+    z = critical_zeta(w, tau, K)
+    roots = np.roots([tau, 1 + 2 * z * w * tau, 2 * z * w + w * w * tau, w * w * (1 + K)])
+    assert abs(roots.real.max()) < 1e-10
+    assert critical_zeta(w, tau, -0.1) is None
+
+
+def test_damping_above_critical_suppresses_flutter(flutter):
+    """b_K 10 % above the critical value: every mode decays; 10 % below: the flutter mode grows."""
+    model = StabilityModel("thermal-flutter")
+    model.steady()
+    model.operators()
+    crit = flutter["critical_rayleigh_stiffness"]
+    assert model.eigen(0.0, 1.1 * crit)[1].real.max() < 0
+    assert model.eigen(0.0, 0.9 * crit)[1].real.max() > 0
+
+
+def test_transient_growth_matches_the_analysis(flutter):
+    """Coupled transient (full model) started at the steady state plus a small first-mode deflection:
+    the modal amplitude grows as exp(sigma t) with sigma the analysis' largest growth rate.  Over
+    ~5 periods the generalised-alpha error (algorithmic damping ~ (w h)^3, thermal phase ~ (h/tau)^2)
+    and the envelope fit leave 10 %."""
+    case = load_case("thermal-flutter")
+    model = StabilityModel(case)
+    T_ss, q_ss = model.steady()
+    sim = Simulation(case)
+    sim.T = T_ss.copy()
+    sim.prepare()
+    f_T, Kg_T = sim.coupled.thermal_loads(T_ss)
+    mech = sim.mech
+    mech.start_in_thermal_equilibrium(f_T, Kg_T)
+    fe = mech.structure.bodies[0].fe
+    _, V = fe.clamped_modes(1)
+    phi = V[fe.free, 0]
+    q0 = mech.state.q + 1e-3 * phi / np.abs(phi).max()
+    mech.state = mech.stepper.initial_state(mech.attitude.A0, mech.attitude.omega0, q0)
+    M = mech.structure.M_ff
+    dt, t, eta = case.solver.dt, [], []
+    for k in range(int(round(25.0 / dt))):
+        sim.coupled.step(dt, k + 1)
+        t.append(mech.state.t)
+        eta.append(phi @ (M @ (mech.state.q - q_ss)))
+    t, eta = np.array(t), np.array(eta)
+    peaks = [i for i in range(1, len(eta) - 1) if abs(eta[i]) >= abs(eta[i - 1]) and abs(eta[i]) >= abs(eta[i + 1])
+             and t[i] > 3.0]
+    sigma = np.polyfit(t[peaks], np.log(np.abs(eta[peaks])), 1)[0]
+    assert sigma == pytest.approx(flutter["max_growth_rate"], rel=0.1)
+
+
+def test_stability_cli_json_and_shadow_refusal(capsys):
+    assert main(["stability", "thermal-flutter", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for k in ("stable", "max_growth_rate", "frequency_hz", "critical_rayleigh_stiffness", "single_mode_gain",
+              "thermal_time_constant"):
+        assert k in out
+    assert main(["stability", "leo-solar-array", "--json"]) == 2      # phase 245 deg is in the eclipse
+    assert "orbit.phase_deg" in capsys.readouterr().err

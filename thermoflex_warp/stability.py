@@ -1,0 +1,205 @@
+"""Linearised thermal-flutter analysis (DESIGN.md section 2, 'Stability').
+
+About a steady sunlit state: the orbit position frozen at ``phase_deg`` (refused in shadow),
+the hub held at its initial attitude, the temperatures T* and the static thermal deflection
+q* that the frozen fluxes produce together (a fixed point: the full model's heating depends
+on q*).  With x = (q, q', T):
+
+    M q'' + D q' + (K + Kg_T(T*)) q = B T                 (B = d f_T / d T)
+    C T'  + J_T T + R_q q            = 0                   (J_T = dF/dT, R_q = dF/dq)
+
+R_q, the change of the absorbed-heat residual with the elastic coordinates (the deformed
+normal of every quadrature point), is formed by one-sided differences of the heating kernel
+(the max(n.s, 0) switch has a one-sided derivative at grazing incidence).  Flutter is an
+eigenvalue with a positive real part.
+
+Single-mode reduction (for K and tau, and the cubic): mode phi (M-orthonormal) with frequency
+w, T_d the tip temperature difference [K]:
+    q_m'' + 2 zeta w q_m' + w^2 q_m = w^2 p T_d,    tau T_d' + T_d = T* + dT_d/dq_m q_m,
+    p = phi^T B dT(T_d = 1 K) / w^2,   K = -p T* g = -phi^T B dT_ss(phi) / w^2,
+    dT_ss(phi) = -J_T^-1 R_q phi the steady temperature change of a unit modal deflection,
+    tau = rho c h^2 / (12 (k_z + h sigma (eps_t T_t^3 + eps_b T_b^3)))   at the tip,
+    tau s^3 + (1 + 2 zeta w tau) s^2 + (2 zeta w + w^2 tau) s + w^2 (1 + K) = 0.
+"""
+import numpy as np
+import scipy.sparse.linalg as spla
+import warp as wp
+
+from .config import CaseError, load_case
+from .thermal import SIGMA
+
+
+class StabilityModel:
+    def __init__(self, case, device=None):
+        from .simulation import Simulation
+        case = load_case(case)
+        self.case = case
+        att = {"attitude.mode": "prescribed", "attitude.profile": "inertial"}
+        if case.attitude.mode != "prescribed" or case.attitude.profile != "inertial":
+            # the hub held at the case's initial attitude
+            from .attitude import matrix_to_quat, resolve_attitude
+            from .orbit import Orbit
+            A0, _ = resolve_attitude(case.attitude.initial, Orbit.from_case(case), 0.0)
+            att["attitude.initial"] = list(matrix_to_quat(A0))
+        self.sim = Simulation(case.override(att), device=device)
+        self.env = self.sim.orbit.environment(0.0)
+        if self.env.f_sun < 1.0:
+            raise CaseError("orbit.phase_deg", case.orbit.phase_deg,
+                            f"a sunlit orbit position (illumination there is {self.env.f_sun:.3g})")
+        self.st = self.sim.mech.structure
+        self.A = self.sim.attitude.A0
+        self.deformed = self.sim.coupling == "full"
+        self.nf = self.st.nf
+        self.nt = self.sim.thermal.n_dofs
+
+    # ------------------------------------------------------------------ pieces
+    def fluxes(self, q):
+        sim = self.sim
+        slopes = sim.coupled.slopes(q) if self.deformed else [None] * len(sim.heaters)
+        return [h.element_fluxes(h.params(self.env, self.A, self.deformed), sl) for h, sl in zip(sim.heaters, slopes)]
+
+    def residual(self, T, q):
+        with wp.ScopedDevice(self.sim.device):
+            F, J = self.sim.thermal.residual_tangent(T, self.fluxes(q))
+        return F, J
+
+    def steady(self, iterations=8):
+        sim = self.sim
+        q = np.zeros(self.nf)
+        T = sim.T.copy()
+        for _ in range(iterations):
+            with wp.ScopedDevice(sim.device):
+                T = sim.thermal.solve_steady(self.fluxes(q), T)
+            f_T, Kg_T = sim.coupled.thermal_loads(T)
+            Kt = self.st.K_ff if Kg_T is None else self.st.K_ff + Kg_T
+            q_new = spla.spsolve(Kt.tocsc(), f_T)
+            done = np.max(np.abs(q_new - q)) <= 1e-10 * max(np.max(np.abs(q_new)), 1e-12)
+            q = q_new
+            if done:
+                break
+        self.T, self.q, self.Kt = T, q, Kt
+        return T, q
+
+    def operators(self):
+        T, q = self.T, self.q
+        F0, J = self.residual(T, q)
+        self.J_T = J.toarray()
+        Rq = np.zeros((self.nt, self.nf))
+        if self.deformed:
+            bend = np.flatnonzero(np.concatenate([b.fe.direction[b.fe.free] for b in self.st.bodies]) == 2)
+            for j in bend:
+                eps = 1e-7
+                dq = q.copy()
+                dq[j] += eps
+                Rq[:, j] = (self.residual(T, dq)[0] - F0) / eps
+        self.R_q = Rq
+        f0, _ = self.sim.coupled.thermal_loads(T)
+        B = np.zeros((self.nf, self.nt))
+        for i in range(self.nt):
+            dT = T.copy()
+            dT[i] += 1.0
+            B[:, i] = self.st.thermal_loads(self.sim.thermal.split(dT)) - f0
+        self.B = B
+        self.M = self.st.M_ff.toarray()
+        self.K = self.Kt.toarray()
+        self.C = self.sim.thermal.C.toarray()
+
+    def system(self, a_M, b_K):
+        n, m = self.nf, self.nt
+        D = a_M * self.M + b_K * self.st.K_ff.toarray()
+        Minv = np.linalg.inv(self.M)
+        Cinv = np.linalg.inv(self.C)
+        A = np.zeros((2 * n + m, 2 * n + m))
+        A[:n, n:2 * n] = np.eye(n)
+        A[n:2 * n, :n] = -Minv @ self.K
+        A[n:2 * n, n:2 * n] = -Minv @ D
+        A[n:2 * n, 2 * n:] = Minv @ self.B
+        A[2 * n:, :n] = -Cinv @ self.R_q
+        A[2 * n:, 2 * n:] = -Cinv @ self.J_T
+        return A
+
+    def eigen(self, a_M, b_K):
+        lam = np.linalg.eigvals(self.system(a_M, b_K))
+        osc = lam[np.abs(lam.imag) > 1e-9 * max(np.abs(lam).max(), 1.0)]
+        return lam, osc
+
+    # ------------------------------------------------------------------ single mode
+    def tip_dT(self, T):
+        sim = self.sim
+        nodes, wts = sim._tips[0]
+        Tp = sim.thermal.split(T)[0]
+        return sim.plates[0].section.h * float(wts @ Tp[2 * nodes + 1])
+
+    def single_mode(self, a_M, b_K, omega_hint):
+        fe = self.st.bodies[0].fe
+        freqs, V = fe.clamped_modes(6)
+        k = int(np.argmin(np.abs(2 * np.pi * freqs - omega_hint)))
+        w = 2 * np.pi * freqs[k]
+        phi = np.zeros(self.nf)
+        phi[:self.st.bodies[0].nf] = V[fe.free, k]
+        h = self.sim.plates[0].section.h
+        dT = np.zeros(self.nt)
+        dT[1:self.sim.plates[0].n_dofs:2] = 1.0 / h          # T_d = h T1 = 1 K everywhere on plate 0
+        p = phi @ (self.B @ dT) / w ** 2
+        dT_ss = np.linalg.solve(self.J_T, -(self.R_q @ phi))
+        dTd_dq = self.tip_dT(dT_ss)
+        # the modal thermal force of the steady temperature change that a unit modal deflection
+        # causes (its whole field, not only the tip's): w^2 (1 + K) is the quasi-static stiffness
+        K = -(phi @ (self.B @ dT_ss)) / w ** 2
+        nodes, wts = self.sim._tips[0]
+        Tp = self.sim.thermal.split(self.T)[0]
+        T0, T1 = float(wts @ Tp[2 * nodes]), float(wts @ Tp[2 * nodes + 1])
+        sec = self.sim.plates[0].section
+        tau = sec.gradient_time_constant(T0 + 0.5 * h * T1, T0 - 0.5 * h * T1)
+        zeta = 0.5 * (a_M / w + b_K * w)
+        roots = np.roots([tau, 1 + 2 * zeta * w * tau, 2 * zeta * w + w * w * tau, w * w * (1 + K)])
+        crit_zeta = critical_zeta(w, tau, K)
+        return dict(omega=w, p=p, K=K, tau=tau, zeta=zeta, growth=float(roots.real.max()),
+                    critical_zeta=crit_zeta, critical_b_K=(2 * crit_zeta - a_M / w) / w if crit_zeta is not None else None,
+                    T_d=self.tip_dT(self.T), dTd_dq=dTd_dq)
+
+
+def critical_zeta(w, tau, K):
+    """Root zeta >= 0 of 4 w tau zeta^2 + 2 (1 + w^2 tau^2) zeta - w tau K = 0 (None if K <= 0)."""
+    if K <= 0:
+        return None
+    a, b, c = 4 * w * tau, 2 * (1 + (w * tau) ** 2), -w * tau * K
+    return float((-b + np.sqrt(b * b - 4 * a * c)) / (2 * a))
+
+
+def stability(case, device=None):
+    """Linearised thermal-flutter analysis; returns the JSON object of ``thermoflex stability``."""
+    model = StabilityModel(case, device)
+    model.steady()
+    model.operators()
+    d = model.case.damping
+    a_M, b_K = float(d.rayleigh_mass), float(d.rayleigh_stiffness)
+    lam, osc = model.eigen(a_M, b_K)
+    pool = osc if osc.size else lam
+    i = int(np.argmax(pool.real))
+    growth = float(pool[i].real)
+    freq = float(abs(pool[i].imag) / (2 * np.pi))
+    sm = model.single_mode(a_M, b_K, abs(pool[i].imag))
+
+    def g_of(b):
+        return float(model.eigen(a_M, b)[1].real.max())
+
+    crit = 0.0
+    if g_of(0.0) > 0.0:
+        lo, hi = 0.0, max(b_K, 1e-6)
+        while g_of(hi) > 0.0 and hi < 10.0:
+            lo, hi = hi, 4 * hi
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if g_of(mid) > 0.0 else (lo, mid)
+            if hi - lo <= 1e-6 * hi:
+                break
+        crit = 0.5 * (lo + hi)
+    return {
+        "stable": bool(growth <= 0.0), "max_growth_rate": growth, "frequency_hz": freq,
+        "critical_rayleigh_stiffness": crit, "single_mode_gain": float(sm["K"]),
+        "thermal_time_constant": float(sm["tau"]), "single_mode_growth_rate": sm["growth"],
+        "single_mode_critical_rayleigh_stiffness": sm["critical_b_K"], "omega_tau": sm["omega"] * sm["tau"],
+        "mode_frequency_hz": sm["omega"] / (2 * np.pi), "steady_tip_temperature_difference": sm["T_d"],
+        "illumination": model.env.f_sun,
+    }
