@@ -22,3 +22,43 @@ def test_orbit_temperatures(tmp_path):
     T = [r["tip_temperature_mean"][:, 0] for r in res.values()]
     assert np.all(T[1] >= T[0] - 1e-9) and np.all(T[2] >= T[1] - 1e-9)
     assert np.max(T[2] - T[0]) > 5.0
+
+
+def _with_examples_path():
+    import sys
+    if str(EXAMPLES) not in sys.path:
+        sys.path.insert(0, str(EXAMPLES))
+
+
+def test_three_models_study(tmp_path):
+    """Study (a) at a small size: the three models run side by side; with the free hub the full model's
+    heating sees the deformed normal, so its tip response departs from the rigid-thermal model's by
+    more than the attitude feedback alone separates rigid-thermal from uncoupled (12 s: ~3 mm vs ~1 mm
+    on a ~30 mm response)."""
+    _with_examples_path()
+    res = load("three_models").main(["--t-end", "12", "--output", str(tmp_path)])
+    assert (tmp_path / "three_models.png").stat().st_size > 0
+    w = {m: r["tip_deflection"][:, 0] for m, r in res.items()}
+    d_full = np.max(np.abs(w["full"] - w["rigid-thermal"]))
+    d_att = np.max(np.abs(w["rigid-thermal"] - w["uncoupled"]))
+    assert d_full > 1.5 * d_att > 0.0
+
+
+def test_flux_ablation_study(tmp_path):
+    """Study (b) at a small size: Earth IR changes the through-thickness difference materially."""
+    _with_examples_path()
+    res = load("flux_ablation").main(["--t-end", "3", "--output", str(tmp_path)])
+    dT = {k: np.abs(r["tip_temperature_difference"]).max() for k, r in res.items()}
+    assert dT["solar + albedo + IR"] > 1.2 * dT["solar"]
+
+
+def test_damping_study(tmp_path):
+    """Study (c) at a small size: the linearised growth rate falls monotonically with b_K and changes sign
+    at the critical value."""
+    _with_examples_path()
+    mod = load("damping_study")
+    res = mod.run(t_end=2.0, n_curve=5)
+    g = res["growth"]
+    assert np.all(np.diff(g) < 0) and g[0] > 0 > g[-1]
+    mod.plot(res, tmp_path / "damping_study.png")
+    assert (tmp_path / "damping_study.png").stat().st_size > 0

@@ -1,0 +1,62 @@
+"""Study (b) of Liu & Pan (2016): heat-flux ablation -- solar only, + albedo, + Earth IR.
+
+    python examples/flux_ablation.py [--device cuda:0] [--t-end 90] [--output DIR]
+
+The default satellite (free attitude, nadir-pointing) through the eclipse exit, coupled (full
+model), with the heat loads switched on one by one.  Earth IR keeps the array warmer in the
+eclipse and, on the Earth-facing back, changes the through-thickness difference and so the
+thermal bending and the snap at the exit; albedo adds on the day side.
+"""
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+import thermoflex_warp as tf
+
+SETS = {"solar": ["solar"], "solar + albedo": ["solar", "albedo"], "solar + albedo + IR": ["solar", "albedo", "earth_ir"]}
+
+
+def run(device="cpu", t_end=90.0, mesh=(8, 4)):
+    base = tf.load_case("leo-solar-array").override({"plate.0.mesh": list(mesh)})
+    return {k: tf.Simulation(base.override({"environment.fluxes": v}), device=device).run(t_end=t_end, progress=False)
+            for k, v in SETS.items()}
+
+
+def plot(results, path):
+    from _common import figure, save
+    fig, (a1, a2, a3) = figure(3, "heat-flux ablation, default satellite through the eclipse exit (full model)")
+    for k, r in results.items():
+        t = r["time"]
+        a1.plot(t, r["tip_deflection"][:, 0] * 1e3, label=k)
+        a2.plot(t, r["tip_temperature_difference"][:, 0] * 1e3, label=k)
+        a3.plot(t, r["tip_temperature_mean"][:, 0], label=k)
+    a1.set_ylabel("tip deflection [mm]")
+    a2.set_ylabel("tip top - bottom [mK]")
+    a3.set_ylabel("tip mean T [K]")
+    a3.set_xlabel("time [s]")
+    a1.legend(fontsize=8)
+    save(fig, path)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--t-end", type=float, default=90.0)
+    ap.add_argument("--output", default="thermoflex-out/flux-ablation")
+    args = ap.parse_args(argv)
+    res = run(args.device, args.t_end)
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    plot(res, out / "flux_ablation.png")
+    for k, r in res.items():
+        print(f"{k:>22}: tip deflection {np.ptp(r['tip_deflection']) * 1e3:.4f} mm peak-to-peak, "
+              f"|dT| <= {np.abs(r['tip_temperature_difference']).max() * 1e3:.2f} mK")
+    print(f"wrote {out / 'flux_ablation.png'}")
+    return res
+
+
+if __name__ == "__main__":
+    import sys
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    main()
