@@ -76,3 +76,14 @@ def test_mechanical_only_run(tmp_path):
     with np.load(tmp_path / "results.npz") as z:
         for k in ("time", "tip_deflection", "attitude_quaternion", "angular_velocity", "angular_momentum"):
             assert k in z.files
+
+
+def test_divergence_stops_with_a_message_and_keeps_the_record(tmp_path):
+    """A Newton failure names the time and the step, exits 3 and keeps what was recorded so far."""
+    p = run_cli("run", "--thermal-only", "--output", str(tmp_path), "--t-end", "600", "--set", "plate.0.mesh=[2, 1]",
+                "--set", "solver.thermal_dt=60.0", "--set", "solver.max_iterations=2", "--set", "solver.tolerance=1e-15",
+                "--set", "output.every=1")
+    assert p.returncode == 3, p.stderr
+    assert "step 1" in p.stderr and "t = " in p.stderr and "Traceback" not in p.stderr
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["completed"] is False and "did not converge" in s["failure"]

@@ -2,7 +2,7 @@
 solar-array plates in low Earth orbit.
 
 Public API (DESIGN.md section 1): :func:`load_case`, :class:`Case`, :class:`Simulation`,
-:class:`Results`, :func:`load_results`.  Names are imported on first use, so that
+:class:`Results`, :func:`load_results`, :func:`modes`, :func:`stability`.  Names are imported on first use, so that
 ``import thermoflex_warp.orbit`` (or a Dask worker loading the kernels) stays light.
 """
 import importlib
@@ -12,6 +12,7 @@ __version__ = "0.1.0"
 _EXPORTS = {
     "Case": "config", "CaseError": "config", "load_case": "config", "list_cases": "config",
     "Simulation": "simulation", "Results": "results", "load_results": "results",
+    "modes": "analysis", "stability": "stability",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -5,6 +5,7 @@ import warnings
 from pathlib import Path
 
 EXIT_BAD_INPUT = 2
+EXIT_DIVERGED = 3
 
 
 def _add_case_overrides(p):
@@ -65,7 +66,21 @@ def cmd_run(args):
                          mechanical_only=args.mechanical_only)
     for w in caught:
         print(f"thermoflex: warning: {w.message}", file=sys.stderr)
-    res = sim.run(t_end=args.t_end, progress=not args.no_progress)
+    if case.output.checkpoint_every:
+        print("thermoflex: warning: output.checkpoint_every is set, but checkpoints (and --resume) are not "
+              "built yet: no checkpoint will be written", file=sys.stderr)
+    from .integrator import ConvergenceError
+    try:
+        res = sim.run(t_end=args.t_end, progress=not args.no_progress)
+    except ConvergenceError as exc:
+        partial = getattr(exc, "results", None)
+        if partial is not None and partial["time"].size:
+            partial.save(out)
+            print(f"thermoflex: run stopped: {exc}\n  kept what was recorded up to t = {partial['time'][-1]:.6g} s "
+                  f"in {out}", file=sys.stderr)
+        else:
+            print(f"thermoflex: run stopped: {exc}", file=sys.stderr)
+        return EXIT_DIVERGED
     res.save(out)
     pk = res.peaks()
     print(f"{case.name} ({res.meta['run_kind']}): {res.meta['steps']} steps to t = {res.meta['t_end_s']:.1f} s on {res.meta['device']} "

@@ -16,7 +16,7 @@ import warp as wp
 from .attitude import AttitudeModel, matrix_to_quat, rotation_angle_deg
 from .config import CaseError
 from .heating import PlateHeating, heating_view
-from .integrator import FirstOrderAlpha
+from .integrator import ConvergenceError, FirstOrderAlpha
 from .mesh import PlateMesh
 from .orbit import Orbit
 from .progress import Progress
@@ -240,12 +240,17 @@ class Simulation:
             every = int(self.case.output.every)
             for k, t1 in enumerate(grid):
                 dt = t1 - self.t
-                if self.coupled is not None:
-                    it = self.coupled.step(dt, self.step_index + 1)
-                else:
-                    self.T, self.V, it = self.integrator.step(
-                        self.T, self.V, self.t, dt, self.thermal.C, residual, self._scale,
-                        tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=self.step_index + 1)
+                try:
+                    if self.coupled is not None:
+                        it = self.coupled.step(dt, self.step_index + 1)
+                    else:
+                        self.T, self.V, it = self.integrator.step(
+                            self.T, self.V, self.t, dt, self.thermal.C, residual, self._scale,
+                            tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=self.step_index + 1)
+                except ConvergenceError as exc:
+                    bar.close()
+                    exc.results = self._results(rec, self.t, wall0, k, total_it, max_it, failed=str(exc))
+                    raise
                 self.t = float(t1)
                 self.step_index += 1
                 total_it += it
@@ -266,7 +271,12 @@ class Simulation:
             bar = Progress(self.t, t_end, "structure", enabled=progress)
             total_it, max_it = 0, 0
             for k, t1 in enumerate(grid):
-                it = self.mech.step(float(t1) - self.t, self.step_index + 1)
+                try:
+                    it = self.mech.step(float(t1) - self.t, self.step_index + 1)
+                except ConvergenceError as exc:
+                    bar.close()
+                    exc.results = self._results(rec, self.t, wall0, k, total_it, max_it, failed=str(exc))
+                    raise
                 self.t = float(t1)
                 self.step_index += 1
                 total_it += it
@@ -277,7 +287,7 @@ class Simulation:
             bar.close()
         return self._results(rec, t_end, wall0, len(grid), total_it, max_it)
 
-    def _results(self, rec, t_end, wall0, steps, total_it, max_it):
+    def _results(self, rec, t_end, wall0, steps, total_it, max_it, failed=None):
         arrays = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
         arrays["newton_iterations"] = arrays["newton_iterations"].astype(np.int32)
         kind = self.kind
@@ -287,7 +297,8 @@ class Simulation:
             "steps": steps, "dt_s": self.dt, "t_end_s": t_end,
             "newton_iterations_total": total_it, "newton_iterations_max": max_it,
             "mesh": [list(p.mesh) for p in self.case.plates], "versions": versions(),
-            "warnings": self.warnings,
+            "warnings": self.warnings, "completed": failed is None,
+            **({"failure": failed} if failed else {}),
         }
         from .config import case_to_toml
         return Results(arrays, meta, case_to_toml(self.case))
