@@ -65,10 +65,20 @@ class CoupledStep:
 
     def _mid(self, s, trial, h):
         w = self.w_mid
+        stepper = self.sim.mech.stepper
         if trial is None:                       # predictor: constant rates
-            return s.A @ rotvec_to_matrix(w * h * s.w), s.q + w * h * s.qd
-        dth = matrix_to_rotvec(s.A.T @ trial.A)
-        return s.A @ rotvec_to_matrix(w * dth), s.q + w * (trial.q - s.q)
+            A_mid, q_mid = s.A @ rotvec_to_matrix(w * h * s.w), s.q + w * h * s.qd
+        else:
+            dth = matrix_to_rotvec(s.A.T @ trial.A)
+            A_mid, q_mid = s.A @ rotvec_to_matrix(w * dth), s.q + w * (trial.q - s.q)
+        if stepper.mode == "prescribed":        # the structure sees the profile itself at t_mid
+            A_mid = stepper.profile(s.t + w * h)[0]
+        return A_mid, q_mid
+
+    def one_pass(self):
+        """True when the heating does not depend on the structural unknowns (one pass is exact)."""
+        model = self.sim.coupling
+        return model == "uncoupled" or (model == "rigid-thermal" and self.sim.mech.stepper.mode == "prescribed")
 
     # ------------------------------------------------------------------ the step
     def step(self, h, step_index):
@@ -93,7 +103,7 @@ class CoupledStep:
             mech.stepper.kg_thermal = lambda t, st_, K=Kg_T: K
             trial, it_s = mech.stepper.step(s, h, step_index)
             it_total += it_t + it_s
-            if sim.coupling == "uncoupled":
+            if self.one_pass():
                 break
             if T1_prev is not None:
                 dT = float(np.max(np.abs(scale * (T1 - T1_prev))))
@@ -101,7 +111,8 @@ class CoupledStep:
                 Tref = max(float(np.max(np.abs(scale * T1))), 1.0)
                 qref = max(float(np.max(np.abs(trial.q))) if trial.q.size else 0.0, 1e-9)
                 dA = float(np.linalg.norm(matrix_to_rotvec(trial.A.T @ A1_prev)))
-                if dT <= tol * Tref and dq <= tol * qref and dA <= tol * max(float(np.linalg.norm(s.w)) * h, 1e-12):
+                dA_ref = tol * float(np.linalg.norm(s.w)) * h + 1e-14      # [rad]; floor above round-off
+                if dT <= tol * Tref and dq <= tol * qref and dA <= dA_ref:
                     break
             T1_prev, q1_prev, A1_prev = T1, trial.q.copy(), trial.A.copy()
         else:
