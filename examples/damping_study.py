@@ -13,23 +13,13 @@ from pathlib import Path
 import numpy as np
 
 import thermoflex_warp as tf
-from thermoflex_warp.stability import StabilityModel, stability
+from thermoflex_warp.stability import StabilityModel, perturbed_steady_run, stability
 
 
 def transient(case, b_K, t_end, device="cpu"):
-    case = case.override({"damping.rayleigh_stiffness": b_K})
-    model = StabilityModel(case, device)
-    T_ss, q_ss = model.steady()
-    sim = tf.Simulation(case, device=device)
-    sim.T = T_ss.copy()
-    sim.prepare()
+    """Tip deflection about the steady state [m] of a coupled run from a perturbed steady state."""
+    sim, _, q_ss = perturbed_steady_run(case.override({"damping.rayleigh_stiffness": b_K}), device=device)
     mech = sim.mech
-    mech.start_in_thermal_equilibrium(*sim.coupled.thermal_loads(T_ss))
-    fe = mech.structure.bodies[0].fe
-    _, V = fe.clamped_modes(1)
-    phi = V[fe.free, 0]
-    mech.state = mech.stepper.initial_state(mech.attitude.A0, mech.attitude.omega0,
-                                            mech.state.q + 1e-3 * phi / np.abs(phi).max())
     dt, t, tip = case.solver.dt, [], []
     for k in range(int(round(t_end / dt))):
         sim.coupled.step(dt, k + 1)

@@ -7,8 +7,7 @@ import pytest
 
 from thermoflex_warp import load_case
 from thermoflex_warp.cli import main
-from thermoflex_warp.simulation import Simulation
-from thermoflex_warp.stability import StabilityModel, critical_zeta, stability
+from thermoflex_warp.stability import StabilityModel, critical_zeta, perturbed_steady_run, stability
 
 
 @pytest.fixture(scope="module")
@@ -61,19 +60,8 @@ def test_transient_growth_matches_the_analysis(flutter):
     ~5 periods the generalised-alpha error (algorithmic damping ~ (w h)^3, thermal phase ~ (h/tau)^2)
     and the envelope fit leave 10 %."""
     case = load_case("thermal-flutter")
-    model = StabilityModel(case)
-    T_ss, q_ss = model.steady()
-    sim = Simulation(case)
-    sim.T = T_ss.copy()
-    sim.prepare()
-    f_T, Kg_T = sim.coupled.thermal_loads(T_ss)
+    sim, phi, q_ss = perturbed_steady_run(case)
     mech = sim.mech
-    mech.start_in_thermal_equilibrium(f_T, Kg_T)
-    fe = mech.structure.bodies[0].fe
-    _, V = fe.clamped_modes(1)
-    phi = V[fe.free, 0]
-    q0 = mech.state.q + 1e-3 * phi / np.abs(phi).max()
-    mech.state = mech.stepper.initial_state(mech.attitude.A0, mech.attitude.omega0, q0)
     M = mech.structure.M_ff
     dt, t, eta = case.solver.dt, [], []
     for k in range(int(round(25.0 / dt))):

@@ -158,10 +158,12 @@ class Simulation:
 
     def prepare(self):
         """Consistent initial temperature rate C V0 = -F(T0, t0) (done once, before the first step)."""
-        if self.V is None and not self.mechanical_only:
-            with wp.ScopedDevice(self.device):
-                F0, _ = self._residual_factory()(self.T, self.t)
-                self.V = self.integrator.initial_rate(self.thermal.C, F0)
+        if self.mechanical_only or self.V is not None:
+            return
+        with wp.ScopedDevice(self.device):
+            self._residual = self._residual_factory()
+            F0, _ = self._residual(self.T, self.t)
+            self.V = self.integrator.initial_rate(self.thermal.C, F0)
 
     def steady_temperatures(self, t=None):
         """Steady T0/T1 (dof vector) for the fluxes frozen at time t [s] (default: now)."""
@@ -173,12 +175,15 @@ class Simulation:
 
     # -------------------------------------------------------------- recorder
     def _record(self, rec, t, iterations):
+        if self.mechanical_only:
+            self.mech.record(rec, iterations)
+            return
         env, params, slopes = self.heating_params(t)
         A_nom, A, w = self.attitude_at(t)
         if self.mech is not None:
             self.mech.record(rec, iterations)
         else:
-            rec["time"].append(t)
+            rec.setdefault("time", []).append(t)
         rec.setdefault("illumination", []).append(env.f_sun)
         tm, td, tmax, tmin, fl = [], [], [], [], []
         for p, h, prm, sl, Tp, (nodes, wts) in zip(self.plates, self.heaters, params, slopes,
@@ -200,11 +205,11 @@ class Simulation:
         rec.setdefault("tip_flux_albedo", []).append(fl[:, 2:4].T)
         rec.setdefault("tip_flux_ir", []).append(fl[:, 4:6].T)
         if self.mech is None:
-            rec["attitude_quaternion"].append(matrix_to_quat(A))
-            rec["angular_velocity"].append(w)
-            rec["attitude_error_deg"].append(rotation_angle_deg(A_nom, A))
-            rec["angular_momentum"].append(self.attitude.angular_momentum(A, w))
-            rec["newton_iterations"].append(iterations)
+            rec.setdefault("attitude_quaternion", []).append(matrix_to_quat(A))
+            rec.setdefault("angular_velocity", []).append(w)
+            rec.setdefault("attitude_error_deg", []).append(rotation_angle_deg(A_nom, A))
+            rec.setdefault("angular_momentum", []).append(self.attitude.angular_momentum(A, w))
+            rec.setdefault("newton_iterations", []).append(iterations)
         if self.case.output.fields:
             for i, Tp in enumerate(self.thermal.split(self.T)):  # nodal fields
                 rec.setdefault(f"nodal_T0_plate{i}", []).append(Tp[0::2].copy())
@@ -219,34 +224,19 @@ class Simulation:
         t_end = float(t_end)
         if t_end <= self.t:
             raise CaseError("solver.t_end", t_end, f"> {self.t} s (the current time)")
-        if self.mechanical_only:
-            return self._run_mechanical(t_end, progress)
         wall0 = time.perf_counter()
-        residual = self._residual_factory()
-        sol = self.case.solver
         with wp.ScopedDevice(self.device):
             self.prepare()
-            events = self.orbit.shadow_crossings(self.t, t_end) if self.case.orbit.shadow == "cylindrical" else ()
-            grid = time_grid(self.t, t_end, self.dt, events)
-            rec = {k: [] for k in ("time", "illumination", "tip_temperature_mean", "tip_temperature_difference",
-                                   "temperature_max", "temperature_min", "tip_flux_solar", "tip_flux_albedo",
-                                   "tip_flux_ir", "attitude_quaternion", "angular_velocity", "attitude_error_deg",
-                                   "angular_momentum", "newton_iterations")}
-            if self.mech is not None:
-                rec = {}
+            cyl = self.case.orbit.shadow == "cylindrical" and not self.mechanical_only
+            grid = time_grid(self.t, t_end, self.dt, self.orbit.shadow_crossings(self.t, t_end) if cyl else ())
+            rec = {}
             self._record(rec, self.t, 0)
-            bar = Progress(self.t, t_end, "thermal" if self.thermal_only else "coupled", enabled=progress)
+            bar = Progress(self.t, t_end, self.kind, enabled=progress)
             total_it, max_it = 0, 0
             every = int(self.case.output.every)
             for k, t1 in enumerate(grid):
-                dt = t1 - self.t
                 try:
-                    if self.coupled is not None:
-                        it = self.coupled.step(dt, self.step_index + 1)
-                    else:
-                        self.T, self.V, it = self.integrator.step(
-                            self.T, self.V, self.t, dt, self.thermal.C, residual, self._scale,
-                            tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=self.step_index + 1)
+                    it = self._step(float(t1) - self.t)
                 except ConvergenceError as exc:
                     bar.close()
                     exc.results = self._results(rec, self.t, wall0, k, total_it, max_it, failed=str(exc))
@@ -261,31 +251,18 @@ class Simulation:
             bar.close()
         return self._results(rec, t_end, wall0, len(grid), total_it, max_it)
 
-    def _run_mechanical(self, t_end, progress):
-        wall0 = time.perf_counter()
-        grid = time_grid(self.t, t_end, self.dt)
-        rec = {}
-        every = int(self.case.output.every)
-        with wp.ScopedDevice(self.device):
-            self.mech.record(rec, 0)
-            bar = Progress(self.t, t_end, "structure", enabled=progress)
-            total_it, max_it = 0, 0
-            for k, t1 in enumerate(grid):
-                try:
-                    it = self.mech.step(float(t1) - self.t, self.step_index + 1)
-                except ConvergenceError as exc:
-                    bar.close()
-                    exc.results = self._results(rec, self.t, wall0, k, total_it, max_it, failed=str(exc))
-                    raise
-                self.t = float(t1)
-                self.step_index += 1
-                total_it += it
-                max_it = max(max_it, it)
-                if (k + 1) % every == 0 or k == len(grid) - 1:
-                    self.mech.record(rec, it)
-                bar.update(self.t)
-            bar.close()
-        return self._results(rec, t_end, wall0, len(grid), total_it, max_it)
+    def _step(self, dt):
+        """One step of the run's kind; returns its Newton iterations."""
+        index = self.step_index + 1
+        if self.mechanical_only:
+            return self.mech.step(dt, index)
+        if self.coupled is not None:
+            return self.coupled.step(dt, index)
+        sol = self.case.solver
+        self.T, self.V, it = self.integrator.step(
+            self.T, self.V, self.t, dt, self.thermal.C, self._residual, self._scale,
+            tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=index)
+        return it
 
     def _results(self, rec, t_end, wall0, steps, total_it, max_it, failed=None):
         arrays = {k: np.asarray(v, dtype=float) for k, v in rec.items()}

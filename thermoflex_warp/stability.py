@@ -203,3 +203,31 @@ def stability(case, device=None):
         "mode_frequency_hz": sm["omega"] / (2 * np.pi), "steady_tip_temperature_difference": sm["T_d"],
         "illumination": model.env.f_sun,
     }
+
+
+def perturbed_steady_run(case, amplitude=1e-3, device=None):
+    """A coupled :class:`~thermoflex_warp.simulation.Simulation` started at the steady state of the
+    analysis (temperatures T*, static deflection q*, hub held) plus a first-mode deflection whose
+    largest component is ``amplitude`` [m].  Returns (simulation, mode shape phi, q*): the transient
+    that the stability analysis predicts, for growth-rate checks and the damping study."""
+    from .simulation import Simulation
+    model = StabilityModel(case, device)
+    T_ss, q_ss = model.steady()
+    sim = Simulation(model.case.override({"attitude.mode": "prescribed", "attitude.profile": "inertial",
+                                          "attitude.initial": list(_quat(model.A))}), device=device)
+    sim.T = T_ss.copy()
+    sim.prepare()
+    mech = sim.mech
+    mech.start_in_thermal_equilibrium(*sim.coupled.thermal_loads(T_ss))
+    fe = mech.structure.bodies[0].fe
+    _, V = fe.clamped_modes(1)
+    phi = np.zeros(mech.structure.nf)
+    phi[:fe.free.size] = V[fe.free, 0]
+    mech.state = mech.stepper.initial_state(mech.attitude.A0, mech.attitude.omega0,
+                                            mech.state.q + amplitude * phi / np.abs(phi).max())
+    return sim, phi, q_ss
+
+
+def _quat(A):
+    from .attitude import matrix_to_quat
+    return matrix_to_quat(A)
