@@ -31,7 +31,8 @@ def test_cuda_plate_operators_and_structural_run_match_cpu():
         st = Structure(case, d)
         fe = st.bodies[0].fe
         T = np.zeros(fe.mesh.n_thermal_dofs)
-        T[0::2], T[1::2] = 310.0, np.linspace(-50, 80, fe.mesh.n_nodes)
+        x = fe.mesh.nodes[:, 0] / fe.mesh.length
+        T[0::2], T[1::2] = 310.0 + 40.0 * x ** 2, np.linspace(-50, 80, fe.mesh.n_nodes)   # real thermal stresses
         f = fe.thermal_load(T)
         Kt = st.stiff[0].thermal(T)
         stp = StructuralStepper(st, SecondOrderAlpha(0.6), "free")
