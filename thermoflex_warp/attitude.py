@@ -165,7 +165,9 @@ class RigidAttitude:
 
     def extend(self, t):
         while not self._segments or self._t_end < t:
-            t1 = max(t, self._t_end + 1.0) + 600.0
+            # fixed 600 s segments: the same dense output whatever the order of the queries
+            # (a resumed run reproduces an uninterrupted one)
+            t1 = self._t_end + 600.0
             sol = solve_ivp(self._rhs, (self._t_end, t1), self._y_end, method="DOP853",
                             rtol=1e-11, atol=1e-13, dense_output=True)
             if not sol.success:

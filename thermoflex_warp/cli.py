@@ -31,6 +31,8 @@ def build_parser():
     g.add_argument("--thermal-only", action="store_true", help="temperatures only, structure held rigid")
     g.add_argument("--mechanical-only", action="store_true", help="structure only, thermal loads off")
     run.add_argument("--no-progress", action="store_true", help="no progress line")
+    run.add_argument("--resume", default=None, metavar="DIR",
+                     help="continue the run in DIR from its last checkpoint (the case is read back from DIR)")
     md = sub.add_parser("modes", help="natural frequencies [Hz]: each plate clamped, and the free-floating satellite")
     md.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
     md.add_argument("--count", type=int, default=6, help="frequencies per list (default 6)")
@@ -57,6 +59,8 @@ def _load(case_arg, sets):
 
 def cmd_run(args):
     from .simulation import Simulation
+    if args.resume:
+        return cmd_resume(args)
     case = _load(args.case, args.sets)
     thermal_only = args.thermal_only
     out = Path(args.output) if args.output else Path("thermoflex-out") / case.name
@@ -66,12 +70,24 @@ def cmd_run(args):
                          mechanical_only=args.mechanical_only)
     for w in caught:
         print(f"thermoflex: warning: {w.message}", file=sys.stderr)
-    if case.output.checkpoint_every:
-        print("thermoflex: warning: output.checkpoint_every is set, but checkpoints (and --resume) are not "
-              "built yet: no checkpoint will be written", file=sys.stderr)
+    return _run_and_save(sim, case, out, args)
+
+
+def cmd_resume(args):
+    from .checkpoint import resume
+    from .config import CaseError
+    if args.case or args.sets or args.thermal_only or args.mechanical_only or args.coupling:
+        raise CaseError("--resume", args.resume, "no CASE, --set, --coupling or run kind: the case is read back from DIR")
+    sim = resume(args.resume, device=args.device)
+    print(f"thermoflex: resuming {sim.case.name} ({sim.kind}) at t = {sim.t:.6g} s, step {sim.step_index}",
+          file=sys.stderr)
+    return _run_and_save(sim, sim.case, Path(args.resume), args)
+
+
+def _run_and_save(sim, case, out, args):
     from .integrator import ConvergenceError
     try:
-        res = sim.run(t_end=args.t_end, progress=not args.no_progress)
+        res = sim.run(t_end=args.t_end, progress=not args.no_progress, checkpoint_dir=out)
     except ConvergenceError as exc:
         partial = getattr(exc, "results", None)
         if partial is not None and partial["time"].size:

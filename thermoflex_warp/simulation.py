@@ -30,9 +30,17 @@ class StiffGradientWarning(UserWarning):
 
 
 def time_grid(t0, t1, dt, events=()):
-    """Step end times from t0 to t1 with step dt, landing exactly on each event time."""
-    n = max(int(np.ceil((t1 - t0) / dt - 1e-9)), 1)
-    grid = list(t0 + dt * np.arange(1, n + 1))
+    """Step end times from t0 to t1 with step dt, landing exactly on each event time.
+
+    Where t0 lies on the grid k dt the steps are the absolute multiples of dt, so that a run
+    resumed at t0 steps through the same instants as an uninterrupted one."""
+    k0 = int(round(t0 / dt))
+    if abs(t0 - k0 * dt) <= 1e-9 * dt:
+        n = max(int(np.ceil((t1 - k0 * dt) / dt - 1e-9)), 1)
+        grid = list(dt * np.arange(k0 + 1, k0 + n + 1))
+    else:
+        n = max(int(np.ceil((t1 - t0) / dt - 1e-9)), 1)
+        grid = list(t0 + dt * np.arange(1, n + 1))
     grid[-1] = t1
     for te in events:
         if not (t0 < te < t1):
@@ -82,6 +90,8 @@ class Simulation:
             with wp.ScopedDevice(self.device):
                 self.mech = MechanicalModel(case, self.orbit, self.attitude, self.device)
             if mechanical_only:
+                self._records = {}
+                self._iterations = (0, 0)
                 return
         with wp.ScopedDevice(self.device):
             self.meshes = [PlateMesh.from_plate(p) for p in case.plates]
@@ -100,6 +110,8 @@ class Simulation:
         self.T = self.thermal.initial(float(case.thermal.initial_temperature))
         self.V = None
         self.coupled = None
+        self._records = {}
+        self._iterations = (0, 0)
         if self.mech is not None:
             from .coupled import CoupledStep
             self.coupled = CoupledStep(self)
@@ -158,12 +170,14 @@ class Simulation:
 
     def prepare(self):
         """Consistent initial temperature rate C V0 = -F(T0, t0) (done once, before the first step)."""
-        if self.mechanical_only or self.V is not None:
+        if self.mechanical_only:
             return
-        with wp.ScopedDevice(self.device):
+        if getattr(self, "_residual", None) is None:
             self._residual = self._residual_factory()
-            F0, _ = self._residual(self.T, self.t)
-            self.V = self.integrator.initial_rate(self.thermal.C, F0)
+        if self.V is None:
+            with wp.ScopedDevice(self.device):
+                F0, _ = self._residual(self.T, self.t)
+                self.V = self.integrator.initial_rate(self.thermal.C, F0)
 
     def steady_temperatures(self, t=None):
         """Steady T0/T1 (dof vector) for the fluxes frozen at time t [s] (default: now)."""
@@ -216,8 +230,16 @@ class Simulation:
                 rec.setdefault(f"nodal_T1_plate{i}", []).append(Tp[1::2].copy())
 
     # -------------------------------------------------------------- run
-    def run(self, t_end=None, progress=True) -> Results:
-        """Integrate from the current time to ``t_end`` [s] (default ``solver.t_end``)."""
+    def run(self, t_end=None, progress=True, checkpoint_dir=None) -> Results:
+        """Integrate from the current time to ``t_end`` [s] (default ``solver.t_end``).
+
+        With ``checkpoint_dir`` and ``[output] checkpoint_every = N > 0``, every N steps the
+        integrator state and the records so far go to ``checkpoint_dir/checkpoint.npz``, and
+        ``results.npz`` / ``summary.json`` are refreshed, each written atomically (write, then
+        rename): a run killed at any moment leaves complete files.  The returned Results hold
+        every record since t = 0, including those of the run this one resumed."""
+        if t_end is None and getattr(self, "default_t_end", None):
+            t_end = self.default_t_end
         if t_end is None:
             sol = self.case.solver
             t_end = sol.thermal_t_end if (self.thermal_only and sol.thermal_t_end) else sol.t_end
@@ -229,11 +251,13 @@ class Simulation:
             self.prepare()
             cyl = self.case.orbit.shadow == "cylindrical" and not self.mechanical_only
             grid = time_grid(self.t, t_end, self.dt, self.orbit.shadow_crossings(self.t, t_end) if cyl else ())
-            rec = {}
-            self._record(rec, self.t, 0)
+            rec = self._records
+            if not rec:
+                self._record(rec, self.t, 0)
             bar = Progress(self.t, t_end, self.kind, enabled=progress)
-            total_it, max_it = 0, 0
+            total_it, max_it = self._iterations
             every = int(self.case.output.every)
+            ck_every = int(self.case.output.checkpoint_every)
             for k, t1 in enumerate(grid):
                 try:
                     it = self._step(float(t1) - self.t)
@@ -245,11 +269,19 @@ class Simulation:
                 self.step_index += 1
                 total_it += it
                 max_it = max(max_it, it)
-                if (k + 1) % every == 0 or k == len(grid) - 1:
+                self._iterations = (total_it, max_it)
+                if self.step_index % every == 0 or k == len(grid) - 1:
                     self._record(rec, self.t, it)
+                if ck_every and self.step_index % ck_every == 0:
+                    if self.mech is not None:       # same iterations whether or not the run is resumed here
+                        self.mech.stepper._lu = None
+                    if checkpoint_dir is not None and k < len(grid) - 1:
+                        from .checkpoint import write_checkpoint
+                        write_checkpoint(self, checkpoint_dir, self._results(
+                            rec, t_end, wall0, self.step_index, total_it, max_it, failed=None, partial=True), t_end)
                 bar.update(self.t)
             bar.close()
-        return self._results(rec, t_end, wall0, len(grid), total_it, max_it)
+        return self._results(rec, t_end, wall0, self.step_index, total_it, max_it)
 
     def _step(self, dt):
         """One step of the run's kind; returns its Newton iterations."""
@@ -264,7 +296,7 @@ class Simulation:
             tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=index)
         return it
 
-    def _results(self, rec, t_end, wall0, steps, total_it, max_it, failed=None):
+    def _results(self, rec, t_end, wall0, steps, total_it, max_it, failed=None, partial=False):
         arrays = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
         arrays["newton_iterations"] = arrays["newton_iterations"].astype(np.int32)
         kind = self.kind
@@ -274,7 +306,7 @@ class Simulation:
             "steps": steps, "dt_s": self.dt, "t_end_s": t_end,
             "newton_iterations_total": total_it, "newton_iterations_max": max_it,
             "mesh": [list(p.mesh) for p in self.case.plates], "versions": versions(),
-            "warnings": self.warnings, "completed": failed is None,
+            "warnings": self.warnings, "completed": failed is None and not partial,
             **({"failure": failed} if failed else {}),
         }
         from .config import case_to_toml
