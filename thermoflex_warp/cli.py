@@ -44,6 +44,19 @@ def build_parser():
     sb.add_argument("--json", action="store_true", help="print one JSON object")
     sb.add_argument("--device", default=None, help="Warp device for the kernels")
     _add_case_overrides(sb)
+    sw = sub.add_parser("sweep", help="a parameter study on Dask (local cluster by default)")
+    sw.add_argument("case", help="bundled case name or path to a TOML file")
+    sw.add_argument("--param", action="append", default=[], metavar="KEY=V1,V2,...",
+                    help="swept key and values (TOML, commas outside brackets); several make their product")
+    _add_case_overrides(sw)
+    sw.add_argument("--workers", type=int, default=None, help="local workers (default: one per case, up to the cores)")
+    sw.add_argument("--gpus", type=int, default=0, help="one worker per GPU, each seeing its own device")
+    sw.add_argument("--scheduler", default=None, metavar="ADDRESS", help="an existing Dask scheduler (tcp:// or tls://)")
+    sw.add_argument("--output", "-o", default=None, metavar="DIR", help="default thermoflex-out/<case>-sweep")
+    sw.add_argument("--t-end", type=float, default=None, metavar="S")
+    g2 = sw.add_mutually_exclusive_group()
+    g2.add_argument("--thermal-only", action="store_true")
+    g2.add_argument("--mechanical-only", action="store_true")
     sub.add_parser("cases", help="list the bundled cases")
     return ap
 
@@ -142,6 +155,29 @@ def cmd_stability(args):
     return 0
 
 
+def cmd_sweep(args):
+    from .config import CaseError, parse_param
+    from .sweep import sweep
+    if not args.param:
+        raise CaseError("--param", None, "at least one --param KEY=V1,V2,...")
+    if args.workers is not None and args.workers < 1:
+        raise CaseError("--workers", args.workers, ">= 1")
+    if args.gpus < 0:
+        raise CaseError("--gpus", args.gpus, ">= 0")
+    case = _load(args.case, args.sets)
+    params = dict(parse_param(p) for p in args.param)
+    from .sweep import expand
+    for point in expand(params):          # refuse a bad point before any worker starts
+        case.override(point)
+    kind = "thermal-only" if args.thermal_only else ("mechanical-only" if args.mechanical_only else "coupled")
+    out = Path(args.output) if args.output else Path("thermoflex-out") / f"{case.name}-sweep"
+    rows = sweep(case, params, scheduler=args.scheduler, workers=args.workers, gpus=args.gpus, output=out,
+                 kind=kind, t_end=args.t_end, progress=sys.stderr.isatty())
+    print(f"{case.name}: {len(rows)} cases ({sum(r['skipped'] for r in rows)} already done) -> "
+          f"{out / 'sweep.csv'}, {out / 'sweep.json'}, {out / 'sweep.png'}")
+    return 0
+
+
 def cmd_cases(args):
     from .config import list_cases
     from .defaults import DEFAULT_CASE
@@ -167,6 +203,8 @@ def main(argv=None):
             return cmd_modes(args)
         if args.command == "stability":
             return cmd_stability(args)
+        if args.command == "sweep":
+            return cmd_sweep(args)
     except CaseError as exc:
         print(f"thermoflex: invalid case: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
