@@ -30,6 +30,10 @@ ARRAYS = {
     "angular_momentum": ("N m s", "(time, 3)", "total, about the system centre of mass, inertial axes"),
     "linear_momentum": ("N s", "(time, 3)", "total linear momentum, inertial axes (zero: the frame follows the centre of mass)"),
     "newton_iterations": ("-", "(time,)", "Newton iterations of the step that ended at this record"),
+    "nodal_T0_plate0": ("K", "(time, node)", "mean temperature at each node ([output] fields; one array per plate)"),
+    "nodal_T1_plate0": ("K/m", "(time, node)", "through-thickness gradient at each node"),
+    "nodal_displacement_plate0": ("m", "(time, node, 3)", "(u, v, w) at each node, plate axes"),
+    "element_flux_plate0": ("W/m^2", "(time, element, 6)", "absorbed fluxes, element means: solar, albedo, IR x (top, bottom)"),
 }
 
 CONVENTIONS = {
@@ -146,6 +150,12 @@ class Results:
         if figure:
             from .plotting import summary_figure
             summary_figure(self, d / "summary.png")
+            if any(k.startswith("mesh_nodes_plate") for k in self.arrays):
+                from .fields import write_xdmf
+                if write_xdmf(self, d / "fields.xdmf") is None:
+                    import warnings
+                    warnings.warn("output.fields: meshio is not installed, so no fields.xdmf "
+                                  "(pip install 'thermoflex-warp[paraview]'); the fields are in results.npz")
         return d
 
 

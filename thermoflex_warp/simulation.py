@@ -191,6 +191,9 @@ class Simulation:
     def _record(self, rec, t, iterations):
         if self.mechanical_only:
             self.mech.record(rec, iterations)
+            if self.case.output.fields:
+                from . import fields
+                fields.record(self, rec)
             return
         env, params, slopes = self.heating_params(t)
         A_nom, A, w = self.attitude_at(t)
@@ -225,9 +228,8 @@ class Simulation:
             rec.setdefault("angular_momentum", []).append(self.attitude.angular_momentum(A, w))
             rec.setdefault("newton_iterations", []).append(iterations)
         if self.case.output.fields:
-            for i, Tp in enumerate(self.thermal.split(self.T)):  # nodal fields
-                rec.setdefault(f"nodal_T0_plate{i}", []).append(Tp[0::2].copy())
-                rec.setdefault(f"nodal_T1_plate{i}", []).append(Tp[1::2].copy())
+            from . import fields
+            fields.record(self, rec, params, slopes)
 
     # -------------------------------------------------------------- run
     def run(self, t_end=None, progress=True, checkpoint_dir=None) -> Results:
@@ -299,6 +301,9 @@ class Simulation:
     def _results(self, rec, t_end, wall0, steps, total_it, max_it, failed=None, partial=False):
         arrays = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
         arrays["newton_iterations"] = arrays["newton_iterations"].astype(np.int32)
+        if self.case.output.fields:
+            from . import fields
+            arrays.update(fields.static_arrays(self))
         kind = self.kind
         meta = {
             "case_name": self.case.name, "case": self.case.to_dict(), "run_kind": kind, "coupling": self.coupling,

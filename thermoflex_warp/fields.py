@@ -1,0 +1,93 @@
+"""Nodal fields for ParaView (``[output] fields = true``).
+
+Recorded with the other series (arrays ``nodal_*_plate{i}`` in results.npz, one row per
+record) and written by :func:`write_xdmf` as an XDMF time series (``fields.xdmf`` + HDF5,
+through meshio) of every plate as quadrilaterals at its deformed position in hub axes [m]:
+point data T0 [K], T1 [K/m], T_top, T_bottom [K], displacement [m, hub axes] (ParaView's
+"Warp By Vector" shows the deformed plates);
+cell data the absorbed fluxes [W/m^2] (element means of the quadrature values).
+"""
+import numpy as np
+
+from .heating import FLUX_NAMES
+
+
+def static_arrays(sim):
+    """Undeformed node positions (hub axes), connectivity, plate axes and thickness of each plate."""
+    out = {}
+    for i, (m, pl) in enumerate(zip(sim.meshes, sim.case.plates)):
+        out[f"mesh_nodes_plate{i}"] = m.to_hub(m.nodes)
+        out[f"mesh_cells_plate{i}"] = m.connectivity.astype(np.int64)
+        out[f"mesh_axes_plate{i}"] = m.C_BP
+        out[f"mesh_thickness_plate{i}"] = np.float64(pl.thickness)
+    return out
+
+
+def record(sim, rec, params=None, slopes=None):
+    """Append the nodal fields of the current state to ``rec``."""
+    if not sim.mechanical_only:
+        for i, Tp in enumerate(sim.thermal.split(sim.T)):
+            rec.setdefault(f"nodal_T0_plate{i}", []).append(Tp[0::2].copy())
+            rec.setdefault(f"nodal_T1_plate{i}", []).append(Tp[1::2].copy())
+        if params is not None:
+            for i, (h, prm, sl) in enumerate(zip(sim.heaters, params, slopes)):
+                rec.setdefault(f"element_flux_plate{i}", []).append(h.element_fluxes(prm, sl).numpy().mean(axis=1))
+    if sim.mech is not None:
+        st = sim.mech.structure
+        for i, (b, qp) in enumerate(zip(st.bodies, st.split(sim.mech.state.q))):
+            U = np.zeros(b.fe.n)
+            U[b.fe.free] = qp
+            U = U.reshape(-1, 6)
+            rec.setdefault(f"nodal_displacement_plate{i}", []).append(U[:, [4, 5, 0]].copy())
+
+
+def write_xdmf(results, path):
+    """Write the recorded fields as an XDMF time series; returns the path, or None without meshio."""
+    try:
+        import meshio
+    except ImportError:
+        return None
+    a = results.arrays
+    plates = sorted(int(k[len("mesh_nodes_plate"):]) for k in a if k.startswith("mesh_nodes_plate"))
+    if not plates:
+        return None
+    pts, cells, offs = [], [], 0
+    for i in plates:
+        pts.append(a[f"mesh_nodes_plate{i}"])
+        cells.append(a[f"mesh_cells_plate{i}"] + offs)
+        offs += a[f"mesh_nodes_plate{i}"].shape[0]
+    points0 = np.vstack(pts)
+    quads = np.vstack(cells)
+    import os
+    from pathlib import Path
+    path = Path(path).resolve()
+    here = os.getcwd()
+    os.chdir(path.parent)          # meshio writes the .h5 beside the working directory, not the .xdmf
+    try:
+        _write_series(meshio, path.name, a, plates, points0, quads)
+    finally:
+        os.chdir(here)
+    return path
+
+
+def _write_series(meshio, name, a, plates, points0, quads):
+    with meshio.xdmf.TimeSeriesWriter(name) as w:
+        w.write_points_cells(points0, [("quad", quads)])
+        for k, t in enumerate(a["time"]):
+            pdata, cdata = {}, {}
+            disp = []
+            for i in plates:
+                n = a[f"mesh_nodes_plate{i}"].shape[0]
+                d = a[f"nodal_displacement_plate{i}"][k] if f"nodal_displacement_plate{i}" in a else np.zeros((n, 3))
+                disp.append(d @ a[f"mesh_axes_plate{i}"].T)          # plate axes -> hub axes
+            pdata["displacement"] = np.vstack(disp)
+            if f"nodal_T0_plate{plates[0]}" in a:
+                T0 = np.concatenate([a[f"nodal_T0_plate{i}"][k] for i in plates])
+                T1 = np.concatenate([a[f"nodal_T1_plate{i}"][k] for i in plates])
+                hh = np.concatenate([np.full(a[f"mesh_nodes_plate{i}"].shape[0], 0.5 * float(a[f"mesh_thickness_plate{i}"]))
+                                     for i in plates])
+                pdata.update(T0=T0, T1=T1, T_top=T0 + hh * T1, T_bottom=T0 - hh * T1)
+            if f"element_flux_plate{plates[0]}" in a:
+                fl = np.vstack([a[f"element_flux_plate{i}"][k] for i in plates])
+                cdata = {f"flux_{name}": [fl[:, j]] for j, name in enumerate(FLUX_NAMES)}
+            w.write_data(float(t), point_data=pdata, cell_data=cdata)
