@@ -87,3 +87,26 @@ def test_divergence_stops_with_a_message_and_keeps_the_record(tmp_path):
     assert "step 1" in p.stderr and "t = " in p.stderr and "Traceback" not in p.stderr
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["completed"] is False and "did not converge" in s["failure"]
+
+
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+from thermoflex_warp.config import SECTIONS, Material, Plate  # noqa: E402
+
+CLI_KEYS = ([f"{s}.{k}" for s, cls in SECTIONS.items() for k in cls.__dataclass_fields__]
+            + [f"plate.0.{k}" for k in Plate.__dataclass_fields__]
+            + [f"materials.aluminium.{k}" for k in Material.__dataclass_fields__] + ["orbit.nonsense", "plate.3.length"])
+TEXT = st.one_of(st.text(max_size=12), st.floats().map(repr), st.integers().map(str), st.sampled_from(
+    ["true", "[1, 2]", "[0.0, 0.0, 0.0]", '"x"', "[[1, 0], [0, 1]]", "-1", "1e400", "nan", "[]", "{a = 1}"]))
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(key=st.sampled_from(CLI_KEYS), text=TEXT)
+def test_any_override_is_valid_or_exit_2_never_a_traceback(capsys, key, text):
+    """Every section's keys with arbitrary command-line text: `thermoflex check` accepts the case or
+    refuses it with exit status 2 and a message naming the key; it never raises."""
+    rc = main(["check", "--set", f"{key}={text}"])
+    err = capsys.readouterr().err
+    assert rc in (0, 2)
+    if rc == 2:
+        assert "Traceback" not in err and "invalid case" in err

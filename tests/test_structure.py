@@ -101,20 +101,21 @@ def test_spin_up_bounded_with_stiffening_diverges_without():
     Om, T = 1.5 * w0, 12.0 * 2 * np.pi / w0
     case = case.override({"attitude.spin_rate": Om, "attitude.spin_time": T, "solver.dt": 0.02,
                           "structure.geometric_stiffening": True, "output.every": 5})
-    tips = {}
-    for stiff in (True, False):
-        c = case.override({"structure.geometric_stiffening": stiff})
-        res = Simulation(c, mechanical_only=True).run(t_end=2.0 * T, progress=False)
-        tips[stiff] = np.abs(res["tip_deflection"][:, 0])
-        t = res["time"]
-    assert np.all(np.isfinite(tips[True]))
+    from thermoflex_warp.integrator import ConvergenceError
+    res = Simulation(case, mechanical_only=True).run(t_end=2.0 * T, progress=False)
+    stiff_tip, t = np.abs(res["tip_deflection"][:, 0]), res["time"]
     after, last = (t > T) & (t < 1.25 * T), t > 1.75 * T
     # stiffened: an undamped vibration of constant amplitude once the rate is constant
-    assert tips[True][last].max() < 1.1 * tips[True][after].max() < 0.05
-    # conventional: exponential growth once Omega > w0
-    assert tips[False][last].max() > 1e3 * tips[False][after].max()
+    assert stiff_tip[last].max() < 1.1 * stiff_tip[after].max() < 0.05
+    # conventional: exponential growth once Omega > w0, until the run stops on a runaway deflection
+    with pytest.raises(ConvergenceError, match="runaway deflection") as info:
+        Simulation(case.override({"structure.geometric_stiffening": False}), mechanical_only=True).run(
+            t_end=2.0 * T, progress=False)
+    conv = info.value.results
+    conv_tip, tc = np.abs(conv["tip_deflection"][:, 0]), conv["time"]
+    assert 0.5 * T < tc[-1] < 2.0 * T and conv_tip[-1] > 10 * stiff_tip.max()   # after the rate passes w0
     early = t < 0.3 * T                                   # Omega << w0: stiffening immaterial
-    np.testing.assert_allclose(tips[True][early], tips[False][early], rtol=0.1, atol=2e-3 * tips[True].max())
+    np.testing.assert_allclose(stiff_tip[early], conv_tip[:early.sum()], rtol=0.1, atol=2e-3 * stiff_tip.max())
 
 
 def test_mechanical_only_run_records_its_arrays(tmp_path):

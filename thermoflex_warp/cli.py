@@ -57,6 +57,9 @@ def build_parser():
     g2 = sw.add_mutually_exclusive_group()
     g2.add_argument("--thermal-only", action="store_true")
     g2.add_argument("--mechanical-only", action="store_true")
+    ck = sub.add_parser("check", help="validate a case (and its structural step) without running it")
+    ck.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+    _add_case_overrides(ck)
     sub.add_parser("cases", help="list the bundled cases")
     return ap
 
@@ -178,6 +181,16 @@ def cmd_sweep(args):
     return 0
 
 
+def cmd_check(args):
+    from .config import check_time_step, time_step_limit
+    case = _load(args.case, args.sets)
+    check_time_step(case)
+    limit, _ = time_step_limit(case)
+    print(f"{case.name}: valid ({len(case.plates)} plate(s), dt = {case.solver.dt} s <= {limit:.4g} s, "
+          f"t_end = {case.solver.t_end} s)")
+    return 0
+
+
 def cmd_cases(args):
     from .config import list_cases
     from .defaults import DEFAULT_CASE
@@ -205,6 +218,8 @@ def main(argv=None):
             return cmd_stability(args)
         if args.command == "sweep":
             return cmd_sweep(args)
+        if args.command == "check":
+            return cmd_check(args)
     except CaseError as exc:
         print(f"thermoflex: invalid case: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

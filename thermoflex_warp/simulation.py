@@ -288,15 +288,26 @@ class Simulation:
     def _step(self, dt):
         """One step of the run's kind; returns its Newton iterations."""
         index = self.step_index + 1
-        if self.mechanical_only:
-            return self.mech.step(dt, index)
-        if self.coupled is not None:
-            return self.coupled.step(dt, index)
+        if self.mech is not None:
+            it = self.mech.step(dt, index) if self.mechanical_only else self.coupled.step(dt, index)
+            self._check_runaway(index)
+            return it
         sol = self.case.solver
         self.T, self.V, it = self.integrator.step(
             self.T, self.V, self.t, dt, self.thermal.C, self._residual, self._scale,
             tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=index)
         return it
+
+    def _check_runaway(self, index):
+        """Stop a run whose deflection exceeds its plate's length: the linear model no longer holds."""
+        tips = self.mech.structure.tip_deflections(self.mech.state.q)
+        for i, (w, pl) in enumerate(zip(tips, self.case.plates)):
+            if not np.isfinite(w) or abs(w) > pl.length:
+                t = self.mech.state.t
+                raise ConvergenceError(
+                    f"runaway deflection at t = {t:.6g} s (step {index}): plate {i} tip deflection {w:.3e} m exceeds "
+                    f"its length {pl.length} m, beyond the small-deflection model", t=t, step=index,
+                    quantity=f"plate {i} tip deflection")
 
     def _results(self, rec, t_end, wall0, steps, total_it, max_it, failed=None, partial=False):
         arrays = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
