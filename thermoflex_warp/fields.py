@@ -35,9 +35,7 @@ def record(sim, rec, params=None, slopes=None):
     if sim.mech is not None:
         st = sim.mech.structure
         for i, (b, qp) in enumerate(zip(st.bodies, st.split(sim.mech.state.q))):
-            U = np.zeros(b.fe.n)
-            U[b.fe.free] = qp
-            U = U.reshape(-1, 6)
+            U = b.nodal(qp)
             rec.setdefault(f"nodal_displacement_plate{i}", []).append(U[:, [4, 5, 0]].copy())
 
 

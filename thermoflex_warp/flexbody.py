@@ -126,3 +126,50 @@ class FlexiblePlate:
     def euler_force(self, B):
         """d/d(w') of int rho N_bar^T (w' x u_bar): (nf, 3) = rotation_coupling^T (mass symmetry)."""
         return self.rotation_coupling(B).T
+
+    # ------------------------------------------------------------------ full-dof maps
+    def expand(self, q):
+        """Free-dof vector of the plate for elastic coordinates q (identity for the full model)."""
+        return q
+
+    def project(self, f):
+        """Elastic-coordinate load of a free-dof load vector f (identity for the full model)."""
+        return f
+
+    def nodal(self, q):
+        """Full nodal dof array (n_nodes, 6): w, w_x, w_y, w_xy, u, v."""
+        U = np.zeros(self.fe.n)
+        U[self.fe.free] = self.expand(q)
+        return U.reshape(-1, 6)
+
+
+class ReducedPlate(FlexiblePlate):
+    """The plate's elastic motion in N clamped modes: q_free = Phi eta, Phi M-orthonormal.
+
+    Every invariant is projected once (S_ij -> Phi^T S_ij Phi, B0 -> B0 Phi, Sbar -> Sbar Phi,
+    M -> I, K -> diag(w^2)); loads are projected each step (Phi^T f); slopes and deflections are
+    expanded back to the full mesh, where the heating and the temperatures stay."""
+
+    def __init__(self, full: FlexiblePlate, n_modes: int):
+        self.full = full
+        self.fe = full.fe
+        _, V = full.fe.clamped_modes(n_modes)
+        Phi = V[full.fe.free]
+        self.Phi = Phi
+        self.nf = Phi.shape[1]
+        self.C, self.root, self.rP = full.C, full.root, full.rP
+        self.S = [[sp.csr_matrix(Phi.T @ (full.S[i][j] @ Phi)) for j in range(3)] for i in range(3)]
+        from .assembly import PatternStack
+        self.S_stack = PatternStack([self.S[i][j] for i in range(3) for j in range(3)])
+        self.S_all = sp.vstack([self.S[i][j] for i in range(3) for j in range(3)], format="csr")
+        self.Sbar = full.Sbar @ Phi
+        self.B0 = full.B0 @ Phi
+        self.M = sp.csr_matrix(Phi.T @ (full.M @ Phi))
+        self.K = sp.csr_matrix(Phi.T @ (full.K @ Phi))
+        self.mass, self.s0, self.J0, self.J00 = full.mass, full.s0, full.J0, full.J00
+
+    def expand(self, q):
+        return self.Phi @ q
+
+    def project(self, f):
+        return self.Phi.T @ f

@@ -65,9 +65,6 @@ class Simulation:
             raise CaseError("run", "thermal-only and mechanical-only", "one of them")
         self.case = case
         self.mechanical_only = mechanical_only
-        if case.structure.modes != 0 and not thermal_only:
-            raise CaseError("structure.modes", case.structure.modes,
-                            "0 (the full finite-element model; the reduced modal basis is not built yet)")
         if case.solver.linear_solver != "direct":
             raise CaseError("solver.linear_solver", case.solver.linear_solver,
                             "'direct' (the device-resident Krylov solve is not built yet)")

@@ -24,7 +24,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .assembly import PatternStack
-from .flexbody import FlexiblePlate, skew
+from .flexbody import FlexiblePlate, ReducedPlate, skew
 from .mesh import PlateMesh
 from .plate_fe import PlateFE
 
@@ -83,6 +83,24 @@ class PlateStiffening:
         return self._kg_of_membrane_load(f[self.mem], thermal=True)
 
 
+class ReducedStiffening:
+    """The unit-load and thermal geometric stiffness of a plate projected on its reduced basis."""
+
+    def __init__(self, full: PlateStiffening, body: ReducedPlate):
+        self.full, self.body = full, body
+        P = body.Phi
+        self.unit = PatternStack([sp.csr_matrix(P.T @ (full.unit.combine(np.eye(len(full.unit))[k]) @ P))
+                                  for k in range(len(full.unit))])
+        self.coefficients = full.coefficients
+
+    def inertial(self, a_P, wd_P, w_P):
+        return self.unit.combine(self.coefficients(a_P, wd_P, w_P))
+
+    def thermal(self, T):
+        P = self.body.Phi
+        return sp.csr_matrix(P.T @ (self.full.thermal(T) @ P))
+
+
 class Structure:
     """Hub + plates: mass matrix, forces and momenta of the floating-frame model."""
 
@@ -97,6 +115,14 @@ class Structure:
             fe = PlateFE(mesh, pl, case.material_of(i), device)
             self.meshes.append(mesh)
             self.bodies.append(FlexiblePlate(fe, pl.length, pl.width))
+        self.n_modes = int(case.structure.modes)
+        self.stiffening = case.structure.geometric_stiffening if stiffening is None else stiffening
+        self.stiff = [PlateStiffening(b) for b in self.bodies] if self.stiffening else None
+        if self.n_modes > 0:                       # the fast path: N clamped modes per plate
+            full = self.bodies
+            self.bodies = [ReducedPlate(b, self.n_modes) for b in full]
+            if self.stiff is not None:
+                self.stiff = [ReducedStiffening(s, b) for s, b in zip(self.stiff, self.bodies)]
         sizes = [b.nf for b in self.bodies]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.nf = int(self.offsets[-1])
@@ -105,8 +131,6 @@ class Structure:
         self.K_ff = sp.block_diag([b.K for b in self.bodies], format="csr")
         d = case.damping
         self.D_ff = (float(d.rayleigh_mass) * self.M_ff + float(d.rayleigh_stiffness) * self.K_ff).tocsr()
-        self.stiffening = case.structure.geometric_stiffening if stiffening is None else stiffening
-        self.stiff = [PlateStiffening(b) for b in self.bodies] if self.stiffening else None
 
     def split(self, q):
         return [q[self.offsets[i]:self.offsets[i + 1]] for i in range(len(self.bodies))]
@@ -203,25 +227,21 @@ class Structure:
 
     def thermal_loads(self, T_plates):
         """Elastic-dof load vector of the thermal resultants (free dofs)."""
-        return np.concatenate([b.fe.thermal_load(T)[b.fe.free] for b, T in zip(self.bodies, T_plates)])
+        return np.concatenate([b.project(b.fe.thermal_load(T)[b.fe.free]) for b, T in zip(self.bodies, T_plates)])
 
     # ------------------------------------------------------------------ outputs
     def tip_deflections(self, q):
         """Normal deflection w at each plate's free-edge midpoint [m, plate axes] (BFS interpolation)."""
         out = []
         for b, mesh, qp in zip(self.bodies, self.meshes, self.split(q)):
-            U = np.zeros(b.fe.n)
-            U[b.fe.free] = qp
-            out.append(bfs_value(mesh, U, *mesh.tip_point))
+            out.append(bfs_value(mesh, b.nodal(qp).ravel(), *mesh.tip_point))
         return np.array(out)
 
     def nodal_slopes(self, q):
         """Per plate (n_nodes, 4) arrays (w, w_x, w_y, w_xy) for the heating kernel."""
         out = []
         for b, qp in zip(self.bodies, self.split(q)):
-            U = np.zeros(b.fe.n)
-            U[b.fe.free] = qp
-            out.append(U.reshape(-1, 6)[:, :4].copy())
+            out.append(b.nodal(qp)[:, :4].copy())
         return out
 
 
