@@ -8,6 +8,7 @@ import scipy.sparse as sp
 import warp as wp
 
 from .kernels import assembly as kasm
+from .timing import timed
 
 
 def _gather_map(target: np.ndarray, n_out: int):
@@ -59,15 +60,17 @@ class FixedPattern:
 
     def matrix(self, elem_values: wp.array) -> sp.csr_matrix:
         """SciPy CSR matrix on the host from element matrices (device array)."""
-        data = self.matrix_values(elem_values).numpy().copy()
+        with timed("assembly"):
+            data = self.matrix_values(elem_values).numpy().copy()
         # copies of the pattern: SciPy may edit a matrix's index arrays in place (eliminate_zeros, sort)
         return sp.csr_matrix((data, self.indices.copy(), self.indptr.copy()), shape=(self.n_dofs, self.n_dofs))
 
     def vector(self, elem_values: wp.array) -> np.ndarray:
         """Assembled dof vector on the host from element vectors (ne*nd values)."""
-        flat = elem_values.reshape((self.n_elements * self.nd,))
-        kasm.launch_gather(self._v_offsets, self._v_source, flat, self._v_out, self.device)
-        return self._v_out.numpy().copy()
+        with timed("assembly"):
+            flat = elem_values.reshape((self.n_elements * self.nd,))
+            kasm.launch_gather(self._v_offsets, self._v_source, flat, self._v_out, self.device)
+            return self._v_out.numpy().copy()
 
     def reference_matrix(self, elem_values: np.ndarray) -> sp.csr_matrix:
         """Straightforward SciPy COO assembly (for checks): duplicates summed by SciPy."""

@@ -60,6 +60,11 @@ def build_parser():
     ck = sub.add_parser("check", help="validate a case (and its structural step) without running it")
     ck.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
     _add_case_overrides(ck)
+    bn = sub.add_parser("bench", help="the performance table: assembly (vs scikit-fem), heating kernel, coupled step")
+    bn.add_argument("--device", default="cpu")
+    bn.add_argument("--json", action="store_true", help="print a list of rows as JSON")
+    bn.add_argument("--quick", action="store_true", help="small meshes only (under a minute on a CPU)")
+    bn.add_argument("--sizes", default=None, help="meshes, e.g. 16x8,64x32 (default: the ladder of the device)")
     sub.add_parser("cases", help="list the bundled cases")
     return ap
 
@@ -191,6 +196,23 @@ def cmd_check(args):
     return 0
 
 
+def cmd_bench(args):
+    from .bench import bench, main_json, print_table
+    sizes = None
+    if args.sizes:
+        try:
+            sizes = [tuple(int(v) for v in s.split("x")) for s in args.sizes.split(",")]
+        except ValueError:
+            print(f"thermoflex: --sizes = {args.sizes!r}: allowed e.g. 16x8,64x32", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    rows = bench(args.device, quick=args.quick, sizes=sizes)
+    if args.json:
+        print(main_json(rows))
+    else:
+        print_table(rows)
+    return 0
+
+
 def cmd_cases(args):
     from .config import list_cases
     from .defaults import DEFAULT_CASE
@@ -220,6 +242,8 @@ def main(argv=None):
             return cmd_sweep(args)
         if args.command == "check":
             return cmd_check(args)
+        if args.command == "bench":
+            return cmd_bench(args)
     except CaseError as exc:
         print(f"thermoflex: invalid case: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

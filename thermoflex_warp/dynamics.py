@@ -23,6 +23,7 @@ import scipy.sparse.linalg as spla
 from .attitude import matrix_to_rotvec, rotvec_to_matrix
 from .flexbody import skew
 from .integrator import ConvergenceError
+from .timing import timed
 
 
 @dataclass(frozen=True)
@@ -196,18 +197,19 @@ class StructuralStepper:
             if not np.all(np.isfinite(r)):
                 raise ConvergenceError(f"structural residual is not finite at t = {t_f:.6g} s (step {step_index})",
                                        t=t_f, step=step_index, quantity="structural residual")
-            if self._lu is None:
-                if nr:
-                    Mrr, Mrf = self.st.rigid_block(np.eye(3), *self._hub_terms(mid))
-                self._lu = self._factor(mid, Kg, h, nr, (Mrr, Mrf, I) if nr else None)
-                self._lu_h = h
-            if nr:                                   # hub-axes form of the translational rows
-                r = r.copy()
-                r[:3] = mid.A.T @ r[:3]
-                da = -self._lu(r)
-                da[:3] = mid.A @ da[:3]
-            else:
-                da = -self._lu(r)
+            with timed("solve"):
+                if self._lu is None:
+                    if nr:
+                        Mrr, Mrf = self.st.rigid_block(np.eye(3), *self._hub_terms(mid))
+                    self._lu = self._factor(mid, Kg, h, nr, (Mrr, Mrf, I) if nr else None)
+                    self._lu_h = h
+                if nr:                               # hub-axes form of the translational rows
+                    r = r.copy()
+                    r[:3] = mid.A.T @ r[:3]
+                    da = -self._lu(r)
+                    da[:3] = mid.A @ da[:3]
+                else:
+                    da = -self._lu(r)
             a1 = a1 + da
             dq = b * h * h * np.abs(da[nr:])
             change = float(dq.max()) if dq.size else 0.0

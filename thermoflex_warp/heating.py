@@ -12,6 +12,7 @@ import warp as wp
 
 from .kernels import heating as kh
 from .mesh import PlateMesh
+from .timing import timed
 
 COUPLING_MODELS = ("full", "rigid-thermal", "uncoupled")
 FLUX_NAMES = ("solar_top", "solar_bottom", "albedo_top", "albedo_bottom", "ir_top", "ir_bottom")
@@ -68,8 +69,9 @@ class PlateHeating:
 
     def element_fluxes(self, params, slopes=None) -> wp.array:
         """Fluxes at every quadrature point, device array (n_elements, nq, 6) [W/m^2]."""
-        kh.launch_element_fluxes(self.conn, self.qp, self.zero_slopes if slopes is None else slopes,
-                                 self.mesh.a, self.mesh.b, params, self.flux, self.device)
+        with timed("heating"):
+            kh.launch_element_fluxes(self.conn, self.qp, self.zero_slopes if slopes is None else slopes,
+                                     self.mesh.a, self.mesh.b, params, self.flux, self.device)
         return self.flux
 
     def point_fluxes(self, params, slopes=None) -> np.ndarray:

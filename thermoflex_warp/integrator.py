@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from .timing import timed
+
 
 class ConvergenceError(RuntimeError):
     """Newton iterations did not converge; names the time, step and residual."""
@@ -66,8 +68,9 @@ class FirstOrderAlpha:
                 raise ConvergenceError(
                     f"thermal residual is not finite at t = {t_af:.6g} s (step {step_index})",
                     t=t_af, step=step_index, quantity="thermal residual")
-            M = (am * C + (af * g * dt) * J).tocsc()
-            dV = spla.spsolve(M, -R)
+            with timed("solve"):
+                M = (am * C + (af * g * dt) * J).tocsc()
+                dV = spla.spsolve(M, -R)
             V1 = V1 + dV
             change = float(np.max(np.abs(scale * (g * dt) * dV)))
             last = change

@@ -46,13 +46,8 @@ class PlateFE:
         self.n = m.n_structural_dofs
         self.pattern = FixedPattern(m.structural_element_dofs, self.n, device=device)
         ne = m.n_elements
-        Ke = wp.zeros((ne, 24, 24), dtype=wp.float64, device=device)
-        Me = wp.zeros((ne, 24, 24), dtype=wp.float64, device=device)
-        mom = wp.zeros((ne, 3, 24), dtype=wp.float64, device=device)
-        origin = wp.array(m.element_origin, dtype=wp.float64, device=device)
-        kp.launch_constant(self.qp, self.qw, origin, p, Ke, Me, mom, device)
-        self.K = self.pattern.matrix(Ke)
-        self.Ms = self.pattern.matrix(Me)
+        self._origin = wp.array(m.element_origin, dtype=wp.float64, device=device)
+        self.K, self.Ms, mom = self.assemble_constant()
         momh = mom.numpy()
         dofs = m.structural_element_dofs
         #: int rho h psi_i * (1, x, y) over the plate, shape (3, n)
@@ -79,6 +74,16 @@ class PlateFE:
         self._N = wp.zeros((ne, self.nq, 3), dtype=wp.float64, device=device)
         self._U = wp.zeros(self.n, dtype=wp.float64, device=device)
         self._T = wp.zeros(m.n_thermal_dofs, dtype=wp.float64, device=device)
+
+    def assemble_constant(self):
+        """(K, Ms) host CSR matrices and the device shape moments, from the element kernel and the
+        gather (the pattern is built once; this is the per-assembly cost)."""
+        ne = self.mesh.n_elements
+        Ke = wp.zeros((ne, 24, 24), dtype=wp.float64, device=self.device)
+        Me = wp.zeros((ne, 24, 24), dtype=wp.float64, device=self.device)
+        mom = wp.zeros((ne, 3, 24), dtype=wp.float64, device=self.device)
+        kp.launch_constant(self.qp, self.qw, self._origin, self.props, Ke, Me, mom, self.device)
+        return self.pattern.matrix(Ke), self.pattern.matrix(Me), mom
 
     @property
     def mass(self) -> float:

@@ -17,6 +17,7 @@ import warp as wp
 from .assembly import FixedPattern
 from .kernels import thermal as kth
 from .mesh import PlateMesh
+from .timing import timed
 
 SIGMA = kth.SIGMA
 
@@ -69,16 +70,19 @@ class PlateThermal:
         self.conn = wp.array(mesh.connectivity, dtype=wp.int32, device=device)
         self.pattern = FixedPattern(mesh.thermal_element_dofs, mesh.n_thermal_dofs, device=device)
         ne = mesh.n_elements
-        Ce = wp.zeros((ne, 8, 8), dtype=wp.float64, device=device)
-        Ke = wp.zeros((ne, 8, 8), dtype=wp.float64, device=device)
-        fe = wp.zeros((ne, 8), dtype=wp.float64, device=device)
-        kth.launch_constant(self.qp, self.qw, p, Ce, Ke, fe, device)
-        self.C = self.pattern.matrix(Ce)
-        self.K = self.pattern.matrix(Ke)
-        self.f_root = self.pattern.vector(fe)
+        self.C, self.K, self.f_root = self.assemble_constant()
         self._re = wp.zeros((ne, 8), dtype=wp.float64, device=device)
         self._Je = wp.zeros((ne, 8, 8), dtype=wp.float64, device=device)
         self._T = wp.zeros(mesh.n_thermal_dofs, dtype=wp.float64, device=device)
+
+    def assemble_constant(self):
+        """(C, K host CSR, f_root) from the element kernel and the gather (pattern built once)."""
+        ne = self.mesh.n_elements
+        Ce = wp.zeros((ne, 8, 8), dtype=wp.float64, device=self.device)
+        Ke = wp.zeros((ne, 8, 8), dtype=wp.float64, device=self.device)
+        fe = wp.zeros((ne, 8), dtype=wp.float64, device=self.device)
+        kth.launch_constant(self.qp, self.qw, self.props, Ce, Ke, fe, self.device)
+        return self.pattern.matrix(Ce), self.pattern.matrix(Ke), self.pattern.vector(fe)
 
     @property
     def n_dofs(self) -> int:
@@ -86,8 +90,10 @@ class PlateThermal:
 
     def radiation(self, T: np.ndarray, flux: wp.array):
         """(r_rad (n,), J_rad CSR) for the host temperature vector T and device fluxes (ne, nq, 6)."""
-        self._T.assign(np.ascontiguousarray(T, dtype=np.float64))
-        kth.launch_radiation(self.conn, self._T, flux, self.qp, self.qw, self.props, self._re, self._Je, self.device)
+        with timed("assembly"):
+            self._T.assign(np.ascontiguousarray(T, dtype=np.float64))
+            kth.launch_radiation(self.conn, self._T, flux, self.qp, self.qw, self.props, self._re, self._Je,
+                                 self.device)
         return self.pattern.vector(self._re), self.pattern.matrix(self._Je)
 
     def face_temperatures(self, T: np.ndarray):

@@ -1,0 +1,205 @@
+"""``thermoflex bench``: the performance table of DESIGN.md section 6 (measured, never asserted).
+
+Per plate mesh of a ladder: nodes and dofs; the Warp assembly of the constant operators
+(structural K and mass, thermal capacity and conduction: element kernels + gather into CSR;
+the sparsity pattern is built once and not timed) and the same matrices assembled by
+scikit-fem on the same mesh and elements (ElementQuadBFS bending and mass, bilinear conduction,
+capacity and plane-stress membrane), checked equal and timed in the same process; the heating
+kernel's time and achieved bandwidth (the bytes it must move) beside the device's copy
+bandwidth; a coupled step (full model, and the reduced structure with 20 modes) split into
+heating, assembly, solve and the rest; peak host and GPU memory.
+"""
+import json
+import resource
+import time
+
+import numpy as np
+import warp as wp
+
+from . import timing
+from .heating import PlateHeating
+from .mesh import PlateMesh
+from .plate_fe import PlateFE
+from .thermal import PlateThermal
+from .warp_setup import resolve_device
+
+QUICK = [(8, 4), (16, 8), (32, 16)]
+CPU_LADDER = [(8, 4), (16, 8), (32, 16), (64, 32), (128, 64)]
+GPU_LADDER = [(16, 8), (32, 16), (64, 32), (128, 64), (256, 128), (580, 290)]
+
+
+def _median_time(fn, device, repeat):
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        wp.synchronize_device(device)
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
+
+
+def _copy_gbps(device):
+    if not device.startswith("cuda"):
+        return None
+    a = wp.zeros(2 ** 25, dtype=wp.float64, device=device)
+    b = wp.zeros_like(a)
+    t = _median_time(lambda: wp.copy(b, a), device, 10)
+    return 2 * a.size * 8 / t / 1e9
+
+
+def skfem_assembly(mesh: PlateMesh, h, mat):
+    """The same constant matrices by scikit-fem, permuted to our numbering; (seconds, dict)."""
+    from skfem import Basis, BilinearForm, ElementQuad1, ElementQuadBFS, ElementVector, MeshQuad
+    from skfem.helpers import dd, ddot, dot, grad, sym_grad, trace
+    E, nu, rho, k = mat.youngs_modulus, mat.poisson_ratio, mat.density, mat.conductivity
+    D = E * h ** 3 / (12 * (1 - nu ** 2))
+    lam, mu = E * h * nu / (1 - nu ** 2), E * h / (2 * (1 + nu))
+    m = MeshQuad.init_tensor(np.linspace(0, mesh.length, mesh.nx + 1),
+                             np.linspace(-0.5 * mesh.width, 0.5 * mesh.width, mesh.ny + 1))
+
+    @BilinearForm
+    def bending(u, v, w):
+        return D * ((1 - nu) * ddot(dd(u), dd(v)) + nu * trace(dd(u)) * trace(dd(v)))
+
+    @BilinearForm
+    def mass(u, v, w):
+        return rho * h * u * v
+
+    @BilinearForm
+    def conduction(u, v, w):
+        return k * h * dot(grad(u), grad(v))
+
+    @BilinearForm
+    def membrane(u, v, w):
+        eu, ev = sym_grad(u), sym_grad(v)
+        return 2 * mu * ddot(eu, ev) + lam * trace(eu) * trace(ev)
+
+    t0 = time.perf_counter()
+    bb = Basis(m, ElementQuadBFS())
+    b1 = Basis(m, ElementQuad1())
+    bv = Basis(m, ElementVector(ElementQuad1()))
+    t_basis = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    out = {"bending": bending.assemble(bb), "bfs_mass": mass.assemble(bb), "conduction": conduction.assemble(b1),
+           "membrane": membrane.assemble(bv)}
+    t_asm = time.perf_counter() - t0
+    key = {(round(x, 9), round(y, 9)): i for i, (x, y) in enumerate(mesh.nodes)}
+    perm = np.array([key[(round(x, 9), round(y, 9))] for x, y in m.p.T])
+    return t_asm, t_basis, out, perm, (bb, b1, bv)
+
+
+def _compare(fe, th, sk):
+    """Relative difference (max entry / max entry) of each matrix against scikit-fem's, same dofs.
+
+    The bilinear ones agree to round-off; scikit-fem's ElementQuadBFS is an ElementGlobal (its
+    basis from a monomial Vandermonde in physical coordinates), whose conditioning worsens as
+    elements shrink away from the origin: its BFS bending and mass drift from the analytic
+    Hermite values here by ~1e-10 and ~5e-8 at 32 x 16, ~3e-9 and ~3e-6 at 64 x 32."""
+    _, _, mats, perm, (bb, b1, bv) = sk
+    K, Ms, C = fe.K.tocsr(), fe.Ms.tocsr(), th.K.tocsr()
+    Pb = np.zeros(bb.N, dtype=int)
+    for d in range(4):
+        Pb[bb.nodal_dofs[d]] = 6 * perm + d
+    Pv = np.zeros(bv.N, dtype=int)
+    for d in range(2):
+        Pv[bv.nodal_dofs[d]] = 6 * perm + 4 + d
+    pairs = {"bending": (K[Pb][:, Pb], mats["bending"]), "bfs_mass": (Ms[Pb][:, Pb], mats["bfs_mass"]),
+             "conduction": (C[2 * perm][:, 2 * perm], mats["conduction"]), "membrane": (K[Pv][:, Pv], mats["membrane"])}
+    return {k: float(abs(a - b).max() / abs(b).max()) for k, (a, b) in pairs.items()}
+
+
+def _step_timing(nx, ny, device, modes, steps):
+    from .config import load_case
+    from .simulation import Simulation
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [nx, ny], "structure.modes": modes,
+                                                  "attitude.angular_velocity": [0.0, 0.02, 0.01]})
+    sim = Simulation(case, device=device)
+    sim.prepare()
+    sim.coupled.step(case.solver.dt, 1)           # warm-up (factorisation, kernel load)
+    timing.enable(device)
+    t0 = time.perf_counter()
+    for k in range(steps):
+        sim.coupled.step(case.solver.dt, k + 2)
+    total = (time.perf_counter() - t0) / steps
+    t = {k: v / steps for k, v in timing.TIMERS.items()}
+    timing.disable()
+    rest = total - sum(t.get(k, 0.0) for k in ("heating", "assembly", "solve"))
+    return {"step_s": total, "heating_s": t.get("heating", 0.0), "assembly_step_s": t.get("assembly", 0.0),
+            "solve_s": t.get("solve", 0.0), "rest_s": rest}
+
+
+def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=None, steps=5):
+    device = resolve_device(device)
+    cuda = device.startswith("cuda")
+    ladder = sizes or (QUICK if quick else (GPU_LADDER if cuda else CPU_LADDER))
+    step_limit = step_limit or (2e4 if quick else (2e5 if cuda else 5e4))
+    skfem_limit = skfem_limit or (2e4 if quick else 1.1e6)
+    from types import SimpleNamespace as NS
+    mat = NS(density=2700.0, youngs_modulus=68.9e9, poisson_ratio=0.33, expansion=23.6e-6, conductivity=167.0,
+             conductivity_z=167.0, specific_heat=896.0, reference_temperature=293.15)
+    plate = NS(thickness=0.002, top_absorptivity=0.92, bottom_absorptivity=0.3, top_emissivity=0.85,
+               bottom_emissivity=0.8, electrical_efficiency=0.28, cell_face="top", root_conductance=0.0)
+    env = NS(fluxes=("solar", "albedo", "earth_ir"), solar_flux=1361.0, albedo=0.3, earth_ir=237.0)
+    envi = NS(sun=np.array([0.6, 0.0, 0.8]), r_hat=np.array([0.0, 0.0, 1.0]), f_sun=1.0, albedo_factor=0.8, H=1.078)
+    copy = _copy_gbps(device)
+    rows = []
+    with wp.ScopedDevice(device):
+        for nx, ny in ladder:
+            mesh = PlateMesh(2.0, 1.0, nx, ny)
+            row = {"mesh": f"{nx}x{ny}", "nodes": mesh.n_nodes, "dofs": mesh.n_structural_dofs,
+                   "thermal_dofs": mesh.n_thermal_dofs, "device": device}
+            fe = PlateFE(mesh, plate, mat, device)
+            th = PlateThermal(mesh, plate, mat, 293.15, device)
+            row["assemble_s"] = _median_time(lambda: (fe.assemble_constant(), th.assemble_constant()), device, 3)
+            row["assemble_skfem_s"] = row["skfem_basis_s"] = row["skfem_max_rel_diff"] = None
+            if row["dofs"] <= skfem_limit:
+                try:
+                    sk = skfem_assembly(mesh, plate.thickness, mat)
+                    row["assemble_skfem_s"], row["skfem_basis_s"] = sk[0], sk[1]
+                    diff = _compare(fe, th, sk)
+                    row["skfem_rel_diff"] = diff
+                    row["skfem_max_rel_diff"] = max(diff.values())
+                except ImportError:
+                    pass
+            heat = PlateHeating(mesh, plate, env, device)
+            slopes = wp.array(np.random.default_rng(0).normal(0, 1e-3, (mesh.n_nodes, 4)), dtype=wp.float64)
+            prm = heat.params(envi, np.eye(3), True)
+            row["flux_s"] = _median_time(lambda: heat.element_fluxes(prm, slopes), device, 10)
+            nq = mesh.quadrature[0].shape[0]
+            nbytes = mesh.n_elements * (4 * 4 + nq * 6 * 8) + mesh.n_nodes * 4 * 8
+            row["flux_gbps"] = nbytes / row["flux_s"] / 1e9
+            row["copy_gbps"] = copy
+            for key, modes in (("full", 0), ("reduced", 20)):
+                if row["dofs"] <= step_limit or modes:
+                    if row["dofs"] > 4 * step_limit:
+                        continue
+                    st = _step_timing(nx, ny, device, modes, steps)
+                    row.update({(k if key == "full" else f"{k}_reduced"): v for k, v in st.items()})
+            row.setdefault("step_s", None)
+            row.setdefault("solve_s", None)
+            row["peak_mem_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+            row["peak_gpu_mem_mb"] = (wp.get_mempool_used_mem_high(device) / 2 ** 20
+                                      if cuda and wp.is_mempool_enabled(device) else None)
+            rows.append(row)
+    return rows
+
+
+def print_table(rows, stream=None):
+    import sys
+    out = stream or sys.stdout
+    cols = [("mesh", "{:>9}"), ("nodes", "{:>8}"), ("dofs", "{:>8}"), ("assemble_s", "{:>10.4f}"),
+            ("assemble_skfem_s", "{:>10.4f}"), ("flux_s", "{:>9.2e}"), ("flux_gbps", "{:>7.1f}"),
+            ("step_s", "{:>8.4f}"), ("solve_s", "{:>8.4f}"), ("step_s_reduced", "{:>8.4f}"), ("peak_mem_mb", "{:>8.0f}")]
+    print(" ".join(f"{c:>{len(f.format(0)) if 's}' not in f else 9}}" for c, f in cols), file=out)
+    for r in rows:
+        cells = []
+        for c, f in cols:
+            v = r.get(c)
+            cells.append(("{:>9}".format("-") if v is None else f.format(v)))
+        print(" ".join(cells), file=out)
+    if rows and rows[0].get("copy_gbps"):
+        print(f"device copy bandwidth {rows[0]['copy_gbps']:.0f} GB/s (read + write)", file=out)
+
+
+def main_json(rows):
+    return json.dumps(rows, indent=1)
