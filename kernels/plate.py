@@ -184,14 +184,9 @@ def thermal_load_kernel(
         s = qp[q, 0]
         t = qp[q, 1]
         w = qw[q] * area
-        T0 = wp.float64(0.0)
-        T1 = wp.float64(0.0)
-        for k in range(4):
-            nk = shape.bilinear(s, t, k)
-            T0 += nk * T[2 * conn[e, k]]
-            T1 += nk * T[2 * conn[e, k] + 1]
-        nt = cN * (T0 - p.T_ref)
-        mt = cM * T1
+        Tq = shape.thermal_at(conn, T, e, s, t)
+        nt = cN * (Tq[0] - p.T_ref)
+        mt = cM * Tq[1]
         NT[e, q] = nt
         v, dx, dy, dxx, dyy, dxy = psi_all(s, t, p.a, p.b)
         for i in range(24):

@@ -125,3 +125,17 @@ def bfs_slopes(
             wx += hermite_ds(s, a, ix, dx) * hermite(t, b, iy, dy) * q / a
             wy += hermite(s, a, ix, dx) * hermite_ds(t, b, iy, dy) * q / b
     return wp.vec2d(wx, wy)
+
+
+@wp.func
+def thermal_at(conn: wp.array2d(dtype=wp.int32), T: wp.array(dtype=wp.float64), e: int,
+               s: wp.float64, t: wp.float64) -> wp.vec2d:
+    """(T0, T1) at (s, t) of element e from the interleaved nodal thermal dofs T."""
+    T0 = wp.float64(0.0)
+    T1 = wp.float64(0.0)
+    for k in range(4):
+        nk = bilinear(s, t, k)
+        n = conn[e, k]
+        T0 += nk * T[2 * n]
+        T1 += nk * T[2 * n + 1]
+    return wp.vec2d(T0, T1)

@@ -110,13 +110,9 @@ def radiation_kernel(
         s = qp[q, 0]
         t = qp[q, 1]
         w = qw[q] * area
-        T0 = wp.float64(0.0)
-        T1 = wp.float64(0.0)
-        for k in range(4):
-            Nk = shape.bilinear(s, t, k)
-            n = conn[e, k]
-            T0 += Nk * T[2 * n]
-            T1 += Nk * T[2 * n + 1]
+        Tq = shape.thermal_at(conn, T, e, s, t)
+        T0 = Tq[0]
+        T1 = Tq[1]
         Tt = T0 + hh * T1
         Tb = T0 - hh * T1
         qa_t = flux[e, q, 0] + flux[e, q, 2] + flux[e, q, 4]
