@@ -1,6 +1,5 @@
 """Crash-safe runs: atomic checkpoints, resume after kill -9, no torn files (issue 6)."""
 import json
-import os
 import signal
 import subprocess
 import sys

@@ -3,7 +3,6 @@ static thermal bending (DESIGN.md section 4)."""
 import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
-import warp as wp
 from types import SimpleNamespace as NS
 
 from thermoflex_warp.mesh import PlateMesh

@@ -9,7 +9,6 @@ from thermoflex_warp.integrator import ConvergenceError
 from thermoflex_warp.orbit import Orbit
 from thermoflex_warp.simulation import Simulation, StiffGradientWarning, time_grid
 
-from helpers import sun_facing_case
 
 
 def small(**kw):
@@ -109,7 +108,7 @@ def test_eclipse_cools_and_sunlight_heats():
     """Sanity of the orbit loop on the default case: the tip cools in shadow and warms after the exit."""
     case = small(**{"solver.t_end": 5668.0, "solver.thermal_dt": 20.0})
     res = Simulation(case, thermal_only=True).run(progress=False)
-    t, T, f = res["time"], res["tip_temperature_mean"][:, 0], res["illumination"]
+    T, f = res["tip_temperature_mean"][:, 0], res["illumination"]
     dark = f == 0.0
     assert dark.any() and (~dark).any()
     i_exit = np.where(dark)[0][-1]

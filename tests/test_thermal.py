@@ -1,6 +1,5 @@
 """Plate thermal model against closed forms (DESIGN.md sections 2 'Temperature' and 4)."""
 import numpy as np
-import pytest
 from scipy.optimize import fsolve
 
 from thermoflex_warp.mesh import PlateMesh

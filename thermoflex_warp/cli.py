@@ -229,21 +229,10 @@ def main(argv=None):
     if args.command is None:
         ap.print_help()
         return EXIT_BAD_INPUT
+    commands = {"run": cmd_run, "cases": cmd_cases, "modes": cmd_modes, "stability": cmd_stability,
+                "sweep": cmd_sweep, "check": cmd_check, "bench": cmd_bench}
     try:
-        if args.command == "run":
-            return cmd_run(args)
-        if args.command == "cases":
-            return cmd_cases(args)
-        if args.command == "modes":
-            return cmd_modes(args)
-        if args.command == "stability":
-            return cmd_stability(args)
-        if args.command == "sweep":
-            return cmd_sweep(args)
-        if args.command == "check":
-            return cmd_check(args)
-        if args.command == "bench":
-            return cmd_bench(args)
+        return commands[args.command](args)
     except CaseError as exc:
         print(f"thermoflex: invalid case: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -255,7 +244,6 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("\nthermoflex: interrupted", file=sys.stderr)
         return 130
-    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -34,15 +34,7 @@ class CoupledStep:
 
     def thermal_loads(self, T):
         """(elastic load vector, thermal-prestress Kg or None) of the thermal dof vector T."""
-        sim = self.sim
-        parts = sim.thermal.split(T)
-        st = sim.mech.structure
-        f_T = st.thermal_loads(parts)
-        Kg_T = None
-        if st.stiffening:
-            import scipy.sparse as sp
-            Kg_T = sp.block_diag([ps.thermal(Tp) for ps, Tp in zip(st.stiff, parts)], format="csr")
-        return f_T, Kg_T
+        return self.sim.mech.structure.thermal_state(self.sim.thermal.split(T))
 
     # ------------------------------------------------------------------ helpers
     def slopes(self, q):
@@ -89,7 +81,7 @@ class CoupledStep:
         t_mid = s.t + self.w_mid * h
         scale = sim._scale
         tol = float(sim.case.solver.tolerance)
-        trial, T1_prev, q1_prev = None, None, None
+        trial, T1_prev, q1_prev, A1_prev = None, None, None, None
         it_total = 0
         for outer in range(1, self.max_outer + 1):
             A_mid, q_mid = self._mid(s, trial, h)

@@ -4,14 +4,11 @@ Attitude modes (DESIGN.md section 2): ``free`` (no external torque), ``prescribe
 (the hub follows the profile; its centre is held at the origin), ``controlled`` (PD torque
 on the hub towards ``target``).
 """
-import numpy as np
 
 from .attitude import matrix_to_quat, resolve_attitude, rotation_angle_deg
 from .dynamics import SecondOrderAlpha, StructuralStepper, pd_torque
 from .structure import Structure
 
-MECH_ARRAYS = ("time", "tip_deflection", "attitude_quaternion", "angular_velocity", "attitude_error_deg",
-               "angular_momentum", "linear_momentum", "newton_iterations")
 
 
 class MechanicalModel:

@@ -26,7 +26,6 @@ import scipy.sparse.linalg as spla
 import warp as wp
 
 from .config import CaseError, load_case
-from .thermal import SIGMA
 
 
 class StabilityModel:

@@ -79,8 +79,11 @@ class PlateStiffening:
     def thermal(self, T):
         """Kg of the thermal membrane state for the (T0, T1) field T of this plate (sets fe.NT)."""
         fe = self.body.fe
-        f = fe.thermal_load(T)[fe.free]
-        return self._kg_of_membrane_load(f[self.mem], thermal=True)
+        return self.thermal_from_load(fe.thermal_load(T)[fe.free])
+
+    def thermal_from_load(self, f_free):
+        """Kg for the free-dof thermal load f_free just computed by fe.thermal_load (whose N_T it uses)."""
+        return self._kg_of_membrane_load(f_free[self.mem], thermal=True)
 
 
 class ReducedStiffening:
@@ -99,6 +102,10 @@ class ReducedStiffening:
     def thermal(self, T):
         P = self.body.Phi
         return sp.csr_matrix(P.T @ (self.full.thermal(T) @ P))
+
+    def thermal_from_load(self, f_free):
+        P = self.body.Phi
+        return sp.csr_matrix(P.T @ (self.full.thermal_from_load(f_free) @ P))
 
 
 class Structure:
@@ -224,6 +231,18 @@ class Structure:
             W = np.outer(wP, wP) - (wP @ wP) * np.eye(3)
             blocks.append(b.S_stack.combine(W.ravel()))
         return sp.block_diag(blocks, format="csr")
+
+    def thermal_state(self, T_plates):
+        """(elastic load vector, thermal-prestress Kg or None) of the plates' (T0, T1) fields, with one
+        thermal-load kernel launch per plate."""
+        loads, kgs = [], []
+        for i, (b, T) in enumerate(zip(self.bodies, T_plates)):
+            f_free = b.fe.thermal_load(T)[b.fe.free]
+            loads.append(b.project(f_free))
+            if self.stiffening:
+                kgs.append(self.stiff[i].thermal_from_load(f_free))
+        Kg = sp.block_diag(kgs, format="csr") if self.stiffening else None
+        return np.concatenate(loads), Kg
 
     def thermal_loads(self, T_plates):
         """Elastic-dof load vector of the thermal resultants (free dofs)."""
