@@ -13,7 +13,6 @@ def sun_facing_case(**extra):
         "plate.0.normal_axis": [0.0, 0.0, 1.0], "plate.0.electrical_efficiency": 0.0,
         "environment.fluxes": ["solar"], "orbit.phase_deg": 0.0, "orbit.beta_deg": 90.0, "plate.0.mesh": [4, 2],
         "output.every": 1, "solver.thermal_t_end": None, "thermal.initial_temperature": 290.0,
-        "plate.0.mesh": [4, 2],
     }
     changes.update(extra)
     return load_case("leo-solar-array").override(changes)
