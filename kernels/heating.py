@@ -12,8 +12,11 @@ F is the flat-face-to-sphere view factor (docs/environment.md).  ``eta`` is the 
 share of the absorbed sunlight on the face carrying cells (zero on the other face).  The
 ``max(., 0)`` switch is evaluated as is (the flux is continuous, its derivative one-sided).
 
-Output layout, last axis: (solar_top, solar_bottom, albedo_top, albedo_bottom, ir_top,
-ir_bottom), absorbed heat [W/m^2].
+Output layout of the element kernel: ``out[j, q, e]`` (flux, quadrature point, element), with
+j over (solar_top, solar_bottom, albedo_top, albedo_bottom, ir_top, ir_bottom), absorbed
+heat [W/m^2].  The element index is the fastest one, so the threads of a warp (consecutive
+elements) write consecutive addresses (coalesced stores; docs/performance.md).  The point
+kernel writes ``out[i, j]``.
 """
 import numpy as np
 import warp as wp
@@ -118,7 +121,7 @@ def element_fluxes_kernel(
     p: HeatingParams,
     out: wp.array3d(dtype=wp.float64),
 ):
-    """One element per thread: fluxes at each of its quadrature points -> out[e, q, 6]."""
+    """One element per thread: fluxes at each of its quadrature points -> out[6, q, e]."""
     e = wp.tid()
     n0 = conn[e, 0]
     n1 = conn[e, 1]
@@ -128,7 +131,7 @@ def element_fluxes_kernel(
         n = local_normal(wdofs, n0, n1, n2, n3, qp[q, 0], qp[q, 1], a, b, p)
         f = face_fluxes(n, p)
         for j in range(6):
-            out[e, q, j] = f[j]
+            out[j, q, e] = f[j]
 
 
 @wp.kernel

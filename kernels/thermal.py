@@ -115,8 +115,8 @@ def radiation_kernel(
         T1 = Tq[1]
         Tt = T0 + hh * T1
         Tb = T0 - hh * T1
-        qa_t = flux[e, q, 0] + flux[e, q, 2] + flux[e, q, 4]
-        qa_b = flux[e, q, 1] + flux[e, q, 3] + flux[e, q, 5]
+        qa_t = flux[0, q, e] + flux[2, q, e] + flux[4, q, e]
+        qa_b = flux[1, q, e] + flux[3, q, e] + flux[5, q, e]
         et3 = p.eps_top * sigma * Tt * Tt * Tt
         eb3 = p.eps_bottom * sigma * Tb * Tb * Tb
         qin_t = qa_t - et3 * Tt

@@ -29,7 +29,7 @@ def heater(device, plate=PLATE, env=ENV_ALL, mesh=(3, 2)):
 
 
 def fluxes(h, env, A, deformed=False, slopes=None):
-    return h.element_fluxes(h.params(env, A, deformed), slopes).numpy()
+    return h.host_fluxes(h.element_fluxes(h.params(env, A, deformed), slopes))
 
 
 @pytest.mark.parametrize("theta_deg", [0.0, 30.0, 60.0, 89.0, 120.0, 180.0])
@@ -128,4 +128,4 @@ def test_point_fluxes_equal_element_fluxes_at_the_same_point(device):
     env = environment(sun=(0.2, 0.1, 1.0), r_hat=(0.5, 0.0, 1.0))
     A = rotvec_to_matrix([0.1, -0.4, 0.2])
     prm = h.params(env, A, False)
-    np.testing.assert_allclose(h.point_fluxes(prm)[0], h.element_fluxes(prm).numpy()[4, 1], rtol=1e-14)
+    np.testing.assert_allclose(h.point_fluxes(prm)[0], h.host_fluxes(h.element_fluxes(prm))[4, 1], rtol=1e-14)

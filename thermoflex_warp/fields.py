@@ -31,7 +31,7 @@ def record(sim, rec, params=None, slopes=None):
             rec.setdefault(f"nodal_T1_plate{i}", []).append(Tp[1::2].copy())
         if params is not None:
             for i, (h, prm, sl) in enumerate(zip(sim.heaters, params, slopes)):
-                rec.setdefault(f"element_flux_plate{i}", []).append(h.element_fluxes(prm, sl).numpy().mean(axis=1))
+                rec.setdefault(f"element_flux_plate{i}", []).append(h.host_fluxes(h.element_fluxes(prm, sl)).mean(axis=1))
     if sim.mech is not None:
         st = sim.mech.structure
         for i, (b, qp) in enumerate(zip(st.bodies, st.split(sim.mech.state.q))):

@@ -47,7 +47,7 @@ class PlateHeating:
         st, _ = mesh.quadrature
         self.conn = wp.array(mesh.connectivity, dtype=wp.int32, device=device)
         self.qp = wp.array(st, dtype=wp.float64, device=device)
-        self.flux = wp.zeros((mesh.n_elements, st.shape[0], kh.NFLUX), dtype=wp.float64, device=device)
+        self.flux = wp.zeros((kh.NFLUX, st.shape[0], mesh.n_elements), dtype=wp.float64, device=device)
         self.zero_slopes = wp.zeros((mesh.n_nodes, 4), dtype=wp.float64, device=device)
         self.set_points(points)
 
@@ -68,11 +68,17 @@ class PlateHeating:
                               albedo_flux=self.albedo, ir_flux=self.ir, deformed=int(deformed), **self.surface)
 
     def element_fluxes(self, params, slopes=None) -> wp.array:
-        """Fluxes at every quadrature point, device array (n_elements, nq, 6) [W/m^2]."""
+        """Fluxes at every quadrature point, device array (6, nq, n_elements) [W/m^2] (element index
+        fastest, for coalesced stores; :meth:`host_fluxes` gives the (n_elements, nq, 6) view)."""
         with timed("heating"):
             kh.launch_element_fluxes(self.conn, self.qp, self.zero_slopes if slopes is None else slopes,
                                      self.mesh.a, self.mesh.b, params, self.flux, self.device)
         return self.flux
+
+    @staticmethod
+    def host_fluxes(flux: wp.array) -> np.ndarray:
+        """Host copy of a device flux array in (n_elements, nq, 6) order [W/m^2]."""
+        return np.ascontiguousarray(np.transpose(flux.numpy(), (2, 1, 0)))
 
     def point_fluxes(self, params, slopes=None) -> np.ndarray:
         """Fluxes at the chosen points, host array (n_points, 6) [W/m^2]."""

@@ -89,7 +89,7 @@ class PlateThermal:
         return self.mesh.n_thermal_dofs
 
     def radiation(self, T: np.ndarray, flux: wp.array):
-        """(r_rad (n,), J_rad CSR) for the host temperature vector T and device fluxes (ne, nq, 6)."""
+        """(r_rad (n,), J_rad CSR) for the host temperature vector T and device fluxes (6, nq, ne)."""
         with timed("assembly"):
             self._T.assign(np.ascontiguousarray(T, dtype=np.float64))
             kth.launch_radiation(self.conn, self._T, flux, self.qp, self.qw, self.props, self._re, self._Je,
