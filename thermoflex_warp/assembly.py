@@ -52,11 +52,20 @@ class FixedPattern:
         self._m_out = wp.zeros(self.nnz, dtype=wp.float64, device=device)
         self._v_out = wp.zeros(self.n_dofs, dtype=wp.float64, device=device)
 
-    def matrix_values(self, elem_values: wp.array) -> wp.array:
-        """CSR data (device array, length nnz) from element matrices (any shape, ne*nd*nd values)."""
+    def matrix_values(self, elem_values: wp.array, out: wp.array = None) -> wp.array:
+        """CSR data (device array, length nnz; ``out`` if given) from element matrices (any shape,
+        ne*nd*nd values)."""
         flat = elem_values.reshape((self.n_elements * self.nd * self.nd,))
-        kasm.launch_gather(self._m_offsets, self._m_source, flat, self._m_out, self.device)
-        return self._m_out
+        out = self._m_out if out is None else out
+        kasm.launch_gather(self._m_offsets, self._m_source, flat, out, self.device)
+        return out
+
+    def vector_values(self, elem_values: wp.array, out: wp.array = None) -> wp.array:
+        """Assembled dof vector (device array; ``out`` if given) from element vectors (ne*nd values)."""
+        flat = elem_values.reshape((self.n_elements * self.nd,))
+        out = self._v_out if out is None else out
+        kasm.launch_gather(self._v_offsets, self._v_source, flat, out, self.device)
+        return out
 
     def matrix(self, elem_values: wp.array) -> sp.csr_matrix:
         """SciPy CSR matrix on the host from element matrices (device array)."""
@@ -68,9 +77,7 @@ class FixedPattern:
     def vector(self, elem_values: wp.array) -> np.ndarray:
         """Assembled dof vector on the host from element vectors (ne*nd values)."""
         with timed("assembly"):
-            flat = elem_values.reshape((self.n_elements * self.nd,))
-            kasm.launch_gather(self._v_offsets, self._v_source, flat, self._v_out, self.device)
-            return self._v_out.numpy().copy()
+            return self.vector_values(elem_values).numpy().copy()
 
     def reference_matrix(self, elem_values: np.ndarray) -> sp.csr_matrix:
         """Straightforward SciPy COO assembly (for checks): duplicates summed by SciPy."""

@@ -75,7 +75,7 @@ class CoupledStep:
     # ------------------------------------------------------------------ the step
     def step(self, h, step_index):
         sim = self.sim
-        mech, th = sim.mech, sim.thermal
+        mech = sim.mech
         s = mech.state
         T_n, V_n = sim.T, sim.V
         t_mid = s.t + self.w_mid * h
@@ -86,9 +86,7 @@ class CoupledStep:
         for outer in range(1, self.max_outer + 1):
             A_mid, q_mid = self._mid(s, trial, h)
             fluxes, _, _ = self.fluxes(t_mid, A_mid, q_mid)
-            T1, V1, it_t = sim.integrator.step(
-                T_n, V_n, s.t, h, th.C, lambda T, t: th.residual_tangent(T, fluxes), scale,
-                tol=tol, max_iter=int(sim.case.solver.max_iterations), step_index=step_index)
+            T1, V1, it_t = sim.thermal_step(T_n, V_n, s.t, h, lambda t, f=fluxes: f, step_index=step_index)
             T_mid = T_n + self.w_mid * (T1 - T_n)
             f_T, Kg_T = self.thermal_loads(T_mid)
             mech.stepper.f_ext = lambda t, st_, f=f_T: f

@@ -65,9 +65,6 @@ class Simulation:
             raise CaseError("run", "thermal-only and mechanical-only", "one of them")
         self.case = case
         self.mechanical_only = mechanical_only
-        if case.solver.linear_solver != "direct":
-            raise CaseError("solver.linear_solver", case.solver.linear_solver,
-                            "'direct' (the device-resident Krylov solve is not built yet)")
         self.device = resolve_device(device or case.solver.device)
         self.coupling = coupling or case.coupling.model
         heating_view(self.coupling, np.eye(3), np.eye(3))  # validates the name
@@ -97,6 +94,10 @@ class Simulation:
                            for i, (m, p) in enumerate(zip(self.meshes, case.plates))]
         self.thermal = ThermalSystem(self.plates)
         self._scale = self.thermal.scale()
+        self.krylov = None
+        if case.solver.linear_solver == "krylov":      # device-resident Newton + Warp CG (thermal_krylov.py)
+            from .thermal_krylov import KrylovThermalStepper
+            self.krylov = KrylovThermalStepper(self.thermal, self.integrator, self.device)
         self._tips = []
         for m in self.meshes:
             e, s, t = m.tip_point
@@ -154,16 +155,31 @@ class Simulation:
             slopes = self.coupled.slopes(self.mech.state.q)
         return env, [h.params(env, A_heat, deformed) for h in self.heaters], slopes
 
-    def _residual_factory(self):
+    def _fluxes_factory(self):
         cache = {}
 
-        def residual(T, t):
+        def fluxes_at(t):
             if cache.get("t") != t:
                 _, params, slopes = self.heating_params(t)
                 cache["t"] = t
                 cache["fluxes"] = [h.element_fluxes(p, sl) for h, p, sl in zip(self.heaters, params, slopes)]
-            return self.thermal.residual_tangent(T, cache["fluxes"])
-        return residual
+            return cache["fluxes"]
+        return fluxes_at
+
+    def _residual_factory(self):
+        fluxes_at = self._fluxes_at = self._fluxes_factory()
+        return lambda T, t: self.thermal.residual_tangent(T, fluxes_at(t))
+
+    def thermal_step(self, T, V, t, dt, fluxes_at, step_index=None):
+        """One generalised-alpha thermal step from (T, V) at t [s]; ``fluxes_at(t)`` gives the device
+        fluxes.  Direct (SuperLU on the host) or device Krylov, as solver.linear_solver says."""
+        sol = self.case.solver
+        kw = dict(tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=step_index)
+        if self.krylov is not None:
+            with wp.ScopedDevice(self.device):
+                return self.krylov.step(T, V, t, dt, fluxes_at, **kw)
+        return self.integrator.step(T, V, t, dt, self.thermal.C,
+                                    lambda T_, t_: self.thermal.residual_tangent(T_, fluxes_at(t_)), self._scale, **kw)
 
     def prepare(self):
         """Consistent initial temperature rate C V0 = -F(T0, t0) (done once, before the first step)."""
@@ -289,10 +305,7 @@ class Simulation:
             it = self.mech.step(dt, index) if self.mechanical_only else self.coupled.step(dt, index)
             self._check_runaway(index)
             return it
-        sol = self.case.solver
-        self.T, self.V, it = self.integrator.step(
-            self.T, self.V, self.t, dt, self.thermal.C, self._residual, self._scale,
-            tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=index)
+        self.T, self.V, it = self.thermal_step(self.T, self.V, self.t, dt, self._fluxes_at, step_index=index)
         return it
 
     def _check_runaway(self, index):

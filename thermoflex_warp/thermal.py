@@ -96,6 +96,13 @@ class PlateThermal:
                                  self.device)
         return self.pattern.vector(self._re), self.pattern.matrix(self._Je)
 
+    def radiation_device(self, T: wp.array, flux: wp.array, r_out: wp.array, J_out: wp.array):
+        """Device form of :meth:`radiation`: T a device array; the assembled residual goes to r_out
+        (n,) and the tangent's CSR values (pattern order) to J_out (nnz,)."""
+        kth.launch_radiation(self.conn, T, flux, self.qp, self.qw, self.props, self._re, self._Je, self.device)
+        self.pattern.vector_values(self._re, r_out)
+        self.pattern.matrix_values(self._Je, J_out)
+
     def face_temperatures(self, T: np.ndarray):
         """Nodal (T_top, T_bottom) [K]."""
         T0, T1 = T[0::2], T[1::2]

@@ -1,0 +1,99 @@
+"""Vector kernels of the device-resident thermal Newton step (one dof or one nonzero per thread).
+
+All float64; used by ``thermoflex_warp/thermal_krylov.py`` on "cpu" and "cuda:0" alike.
+"""
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+
+@wp.kernel
+def alpha_states_kernel(
+    T_n: wp.array(dtype=wp.float64), V_n: wp.array(dtype=wp.float64), V1: wp.array(dtype=wp.float64),
+    dt: wp.float64, alpha_m: wp.float64, alpha_f: wp.float64, gamma: wp.float64,
+    T_af: wp.array(dtype=wp.float64), V_am: wp.array(dtype=wp.float64),
+):
+    """T_{n+af} = T_n + af dt ((1 - g) V_n + g V_{n+1});  V_{n+am} = V_n + am (V_{n+1} - V_n)."""
+    i = wp.tid()
+    one = wp.float64(1.0)
+    T_af[i] = T_n[i] + alpha_f * dt * ((one - gamma) * V_n[i] + gamma * V1[i])
+    V_am[i] = V_n[i] + alpha_m * (V1[i] - V_n[i])
+
+
+@wp.kernel
+def newton_rhs_kernel(
+    R: wp.array(dtype=wp.float64), r_rad: wp.array(dtype=wp.float64), f_root: wp.array(dtype=wp.float64),
+    b: wp.array(dtype=wp.float64), bad: wp.array(dtype=wp.int32),
+):
+    """b = -(R + r_rad - f_root), R holding C V_am + K T_af; flags a non-finite residual."""
+    i = wp.tid()
+    v = R[i] + r_rad[i] - f_root[i]
+    b[i] = -v
+    if not wp.isfinite(v):
+        bad[0] = 1
+
+
+@wp.kernel
+def newton_values_kernel(
+    C: wp.array(dtype=wp.float64), K: wp.array(dtype=wp.float64), J: wp.array(dtype=wp.float64),
+    cm: wp.float64, ck: wp.float64, out: wp.array(dtype=wp.float64),
+):
+    """Nonzeros of the Newton matrix cm C + ck (K + J) on the common pattern."""
+    k = wp.tid()
+    out[k] = cm * C[k] + ck * (K[k] + J[k])
+
+
+@wp.kernel
+def update_change_kernel(
+    V1: wp.array(dtype=wp.float64), dV: wp.array(dtype=wp.float64), scale: wp.array(dtype=wp.float64),
+    factor: wp.float64, change: wp.array(dtype=wp.float64), bad: wp.array(dtype=wp.int32),
+):
+    """V1 += dV and change = max |scale factor dV| (max is order-independent: deterministic)."""
+    i = wp.tid()
+    V1[i] = V1[i] + dV[i]
+    c = wp.abs(scale[i] * factor * dV[i])
+    if wp.isfinite(c):
+        wp.atomic_max(change, 0, c)
+    else:
+        bad[0] = 1
+
+
+@wp.kernel
+def abs_max_kernel(x: wp.array(dtype=wp.float64), scale: wp.array(dtype=wp.float64), out: wp.array(dtype=wp.float64)):
+    i = wp.tid()
+    wp.atomic_max(out, 0, wp.abs(scale[i] * x[i]))
+
+
+@wp.kernel
+def lerp_kernel(a: wp.array(dtype=wp.float64), b: wp.array(dtype=wp.float64), w: wp.float64,
+                out: wp.array(dtype=wp.float64)):
+    """out = a + w (b - a)."""
+    i = wp.tid()
+    out[i] = a[i] + w * (b[i] - a[i])
+
+
+@wp.kernel
+def final_state_kernel(
+    T_n: wp.array(dtype=wp.float64), V_n: wp.array(dtype=wp.float64), V1: wp.array(dtype=wp.float64),
+    dt: wp.float64, gamma: wp.float64, T1: wp.array(dtype=wp.float64),
+):
+    """T_{n+1} = T_n + dt ((1 - g) V_n + g V_{n+1})."""
+    i = wp.tid()
+    T1[i] = T_n[i] + dt * ((wp.float64(1.0) - gamma) * V_n[i] + gamma * V1[i])
+
+
+@wp.kernel
+def inverse_diagonal_kernel(values: wp.array(dtype=wp.float64), diag_index: wp.array(dtype=wp.int32),
+                            out: wp.array(dtype=wp.float64)):
+    """Jacobi preconditioner 1 / A_ii (A_ii > 0 for the SPD thermal Newton matrix)."""
+    i = wp.tid()
+    out[i] = wp.float64(1.0) / values[diag_index[i]]
+
+
+@wp.kernel
+def diagonal_apply_kernel(x: wp.array(dtype=wp.float64), y: wp.array(dtype=wp.float64),
+                          z: wp.array(dtype=wp.float64), d: wp.array(dtype=wp.float64),
+                          alpha: wp.float64, beta: wp.float64):
+    """z = alpha D x + beta y (the LinearOperator matvec convention of warp.optim.linear)."""
+    i = wp.tid()
+    z[i] = alpha * d[i] * x[i] + beta * y[i]

@@ -1,0 +1,74 @@
+"""`linear_solver = "krylov"`: the device-resident thermal Newton step with Warp's CG.
+
+Reference: the same first-order generalised-alpha step solved by SuperLU on the host
+(integrator.FirstOrderAlpha).  Both iterate Newton on the same residual to the same fixed
+point; the direct step stops when its last correction is below tol * ref, and Newton on this
+smooth T^4 residual converges quadratically, so the two results differ by at most about the
+last correction of either: the tests allow 10 tol ref (ref = max|T| in kelvin).
+"""
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+from thermoflex_warp import load_case
+from thermoflex_warp.simulation import Simulation
+from thermoflex_warp.thermal_krylov import KrylovThermalStepper
+
+TOL = 1e-10
+
+
+def _thermal_sim(device, mesh=(12, 6)):
+    over = {"plate.0.mesh": list(mesh)}
+    case = load_case("leo-solar-array").override(over)
+    sim = Simulation(case, device=device, thermal_only=True)
+    sim.prepare()
+    return sim
+
+
+@pytest.mark.parametrize("dt", [0.05, 10.0])
+def test_krylov_step_equals_direct_step(device, dt):
+    """Two steps (one over the eclipse exit's rising flux) from the same state, krylov vs SuperLU."""
+    sim = _thermal_sim(device)
+    kr = KrylovThermalStepper(sim.thermal, sim.integrator, sim.device)
+    fl = sim._fluxes_factory()
+    res = lambda T, t: sim.thermal.residual_tangent(T, fl(t))
+    T, V, t = sim.T, sim.V, 25.0
+    Td, Vd, Tk, Vk = T, V, T, V
+    for k in range(2):
+        Td, Vd, itd = sim.integrator.step(Td, Vd, t + k * dt, dt, sim.thermal.C, res, sim._scale, tol=TOL)
+        Tk, Vk, itk = kr.step(Tk, Vk, t + k * dt, dt, fl, tol=TOL)
+        ref = np.max(np.abs(sim._scale * Td))
+        assert np.max(np.abs(sim._scale * (Td - Tk))) <= 10 * TOL * ref
+        assert abs(itd - itk) <= 1
+        assert kr.last_cg_iterations > 0
+    assert np.max(np.abs(Tk - T)) > 1e3 * TOL * ref          # the steps did move the temperatures
+
+
+def test_krylov_newton_matrix_is_spd_and_cg_solves_it(device):
+    """CG needs an SPD matrix: alpha_m C + alpha_f gamma dt (K + J_rad) is symmetric and its
+    smallest eigenvalue positive (J_rad: 2x2 point blocks [[d00, d01], [d01, d11]] with
+    d00 d11 - d01^2 = 64 (h/2)^2 e_t e_b sigma^2 T_t^3 T_b^3 >= 0)."""
+    sim = _thermal_sim(device, mesh=(6, 3))
+    th = sim.thermal
+    fl = sim._fluxes_factory()
+    T = th.initial(280.0)
+    T[1::2] = 200.0                       # a strong gradient: T_top, T_bottom = 280 +/- 0.2 K
+    _, J = th.residual_tangent(T, fl(30.0))
+    ig = sim.integrator
+    M = (ig.alpha_m * th.C + ig.alpha_f * ig.gamma * 0.05 * J).tocsc()
+    assert spla.norm(M - M.T) <= 1e-14 * spla.norm(M)
+    lam_min = spla.eigsh(M, k=1, sigma=0.0, which="LM", return_eigenvectors=False)[0]
+    assert lam_min > 0
+
+
+def test_krylov_coupled_run_matches_direct():
+    """A short coupled run (attitude, plate, temperatures) with either linear solver: the recorded
+    tip deflection and temperatures agree to the Newton tolerance."""
+    base = load_case("leo-solar-array").override({"plate.0.mesh": [8, 4], "solver.t_end": 1.0,
+                                                 "solver.tolerance": TOL})
+    r = {ls: Simulation(base.override({"solver.linear_solver": ls}), device="cpu").run(progress=False)
+         for ls in ("direct", "krylov")}
+    for name, floor in (("tip_deflection", 1e-9), ("tip_temperature_mean", 1.0), ("tip_temperature_difference", 1e-3)):
+        a, b = r["direct"][name], r["krylov"][name]
+        scale = max(np.max(np.abs(a)), floor)
+        assert np.max(np.abs(a - b)) <= 1e-7 * scale, name

@@ -1,0 +1,172 @@
+"""Device-resident thermal step: `[solver] linear_solver = "krylov"`.
+
+The same first-order generalised-alpha step and Newton iteration as ``integrator.FirstOrderAlpha``
+(the equations are in that module's docstring), with every vector and matrix value kept on the
+Warp device and each Newton correction solved by Warp's preconditioned conjugate gradients
+(``warp.optim.linear.cg``, Jacobi preconditioner).
+
+Why CG: the Newton matrix ``alpha_m C + alpha_f gamma dt (K + J_rad)`` is symmetric positive
+definite (capacity and conduction are SPD; the radiation tangent ``4 eps sigma T^3`` integrated
+with the bilinear shape functions is symmetric and non-negative), and it is well conditioned at
+any structural time step: its condition number is that of a mass matrix (about 9 for bilinear
+quads after Jacobi scaling) times ``1 + dt k / (rho c a^2)``, O(1) to O(10) for the cases here,
+so CG converges in a few tens of iterations independently of the mesh size (docs/performance.md).
+
+The linear tolerance ``rtol`` (relative to the right-hand side) is far below the Newton
+tolerance, so the converged step equals the direct (SuperLU) step to the Newton tolerance; the
+parity test bounds the difference.  Per Newton iteration only two scalars cross to the host
+(the correction's size and a non-finite flag); the step's result is copied to the host once.
+"""
+import numpy as np
+import warp as wp
+import warp.optim.linear as wpl
+import warp.sparse as wps
+
+from .integrator import ConvergenceError
+from .kernels import vector as kv
+from .timing import timed
+
+
+class KrylovThermalStepper:
+    """Generalised-alpha thermal step of a :class:`~thermoflex_warp.thermal.ThermalSystem` on its device."""
+
+    def __init__(self, system, integrator, device, rtol=1e-12, max_cg=None):
+        self.system, self.integrator, self.device = system, integrator, device
+        self.rtol = float(rtol)
+        plates = system.plates
+        n = system.n_dofs
+        self.n = n
+        # the block-diagonal pattern of all plates, in CSR order (each plate's pattern is sorted)
+        indptr, indices, self.nnz_offsets = [np.zeros(1, dtype=np.int64)], [], [0]
+        for p, off in zip(plates, system.offsets[:-1]):
+            pat = p.pattern
+            for M in (p.C, p.K):
+                if M.nnz != pat.nnz or not np.array_equal(M.indices, pat.indices):
+                    raise RuntimeError("thermal matrix is not on its element pattern")
+            indptr.append(pat.indptr[1:].astype(np.int64) + self.nnz_offsets[-1])
+            indices.append(pat.indices.astype(np.int64) + off)
+            self.nnz_offsets.append(self.nnz_offsets[-1] + pat.nnz)
+        self.indptr = np.concatenate(indptr).astype(np.int32)
+        self.indices = np.concatenate(indices).astype(np.int32)
+        nnz = int(self.indices.size)
+        rows = np.repeat(np.arange(n, dtype=np.int32), np.diff(self.indptr))
+        diag = np.flatnonzero(rows == self.indices)
+        if diag.size != n:
+            raise RuntimeError("thermal pattern lacks a diagonal entry")
+        with wp.ScopedDevice(device):
+            d = dict(dtype=wp.float64, device=device)
+            self.C_vals = wp.array(np.concatenate([p.C.data for p in plates]), **d)
+            self.K_vals = wp.array(np.concatenate([p.K.data for p in plates]), **d)
+            self.J_vals = wp.zeros(nnz, **d)
+            self.f_root = wp.array(system.f_root, **d)
+            self.scale = wp.array(system.scale(), **d)
+            self.diag_index = wp.array(diag.astype(np.int32), dtype=wp.int32, device=device)
+            self.A = self._bsr(rows)
+            self.Cm = self._bsr(rows)
+            self.Km = self._bsr(rows)
+            wp.copy(self.Cm.values, self.C_vals)
+            wp.copy(self.Km.values, self.K_vals)
+            self.T_n, self.V_n, self.V1 = wp.zeros(n, **d), wp.zeros(n, **d), wp.zeros(n, **d)
+            self.T_af, self.V_am = wp.zeros(n, **d), wp.zeros(n, **d)
+            self.T_res, self.V_res = wp.zeros(n, **d), wp.zeros(n, **d)     # the last converged step
+            self.R, self.b, self.dV, self.r_rad = wp.zeros(n, **d), wp.zeros(n, **d), wp.zeros(n, **d), wp.zeros(n, **d)
+            self.dinv = wp.zeros(n, **d)
+            self.change = wp.zeros(1, **d)
+            self.bad = wp.zeros(1, dtype=wp.int32, device=device)
+            self.M = wpl.LinearOperator((n, n), wp.float64, wp.get_device(device), self._jacobi)
+            self.cg = wpl.cg(self.A, self.b, self.dV, tol=self.rtol, atol=1e-300, maxiter=max_cg or max(n, 50),
+                             M=self.M, check_every=10, run=False)
+        self._src, self._res = [None, None], [None, None]
+        self.last_cg_iterations = 0
+
+    def _bsr(self, rows):
+        A = wps.bsr_zeros(self.n, self.n, wp.float64, device=self.device)
+        r = wp.array(rows, dtype=wp.int32, device=self.device)
+        c = wp.array(self.indices, dtype=wp.int32, device=self.device)
+        ones = wp.full(self.indices.size, 1.0, dtype=wp.float64, device=self.device)
+        wps.bsr_set_from_triplets(A, r, c, ones, prune_numerical_zeros=False)
+        if not (np.array_equal(A.offsets.numpy()[:self.n + 1], self.indptr)
+                and np.array_equal(A.columns.numpy()[:self.indices.size], self.indices)):
+            raise RuntimeError("warp.sparse reordered the thermal pattern")
+        return A
+
+    def _jacobi(self, x, y, z, alpha, beta):
+        wp.launch(kv.diagonal_apply_kernel, dim=self.n, inputs=[x, y, z, self.dinv, float(alpha), float(beta)],
+                  device=self.device)
+
+    # ---------------------------------------------------------------- host <-> device
+    def _load(self, T, V):
+        """Put the host start state (T_n, V_n) on the device, unless it is already there: a repeated
+        pass of the same step (same host arrays), or the previous step's result (copied device to
+        device).  The simulation replaces its state arrays, never edits them in place."""
+        for host, dest, result, key in ((T, self.T_n, self.T_res, 0), (V, self.V_n, self.V_res, 1)):
+            if host is self._src[key]:
+                continue
+            if host is self._res[key]:
+                wp.copy(dest, result)
+            else:
+                dest.assign(np.ascontiguousarray(host, dtype=np.float64))
+            self._src[key] = host
+
+    def _radiation(self, fluxes):
+        """Per plate: radiation residual and tangent at T_af, gathered into the global arrays."""
+        with timed("assembly"):
+            for i, (p, q) in enumerate(zip(self.system.plates, fluxes)):
+                lo, hi = int(self.system.offsets[i]), int(self.system.offsets[i + 1])
+                p.radiation_device(self.T_af[lo:hi], q, self.r_rad[lo:hi],
+                                   self.J_vals[self.nnz_offsets[i]:self.nnz_offsets[i + 1]])
+
+    # ---------------------------------------------------------------- the step
+    def step(self, T, V, t, dt, fluxes_at, scale=None, tol=1e-8, max_iter=30, step_index=None):
+        """One step from host (T_n, V_n); ``fluxes_at(t_af)`` gives the device fluxes.  Returns
+        (T_{n+1}, V_{n+1}, iterations) as host arrays (also kept on the device for the next step)."""
+        ig = self.integrator
+        am, af, g = ig.alpha_m, ig.alpha_f, ig.gamma
+        dev, n = self.device, self.n
+        t_af = t + af * dt
+        self._load(T, V)
+        wp.copy(self.V1, self.V_n)
+        fluxes = fluxes_at(t_af)
+        self.change.zero_()
+        wp.launch(kv.abs_max_kernel, dim=n, inputs=[self.T_n, self.scale, self.change], device=dev)
+        ref = max(float(self.change.numpy()[0]), 1.0)
+        last, cg_total = np.inf, 0
+        for it in range(1, max_iter + 1):
+            wp.launch(kv.alpha_states_kernel, dim=n, inputs=[self.T_n, self.V_n, self.V1, float(dt), am, af, g,
+                                                              self.T_af, self.V_am], device=dev)
+            self._radiation(fluxes)
+            with timed("solve"):
+                wps.bsr_mv(self.Cm, self.V_am, self.R, alpha=1.0, beta=0.0)
+                wps.bsr_mv(self.Km, self.T_af, self.R, alpha=1.0, beta=1.0)
+                self.bad.zero_()
+                wp.launch(kv.newton_rhs_kernel, dim=n, inputs=[self.R, self.r_rad, self.f_root, self.b, self.bad],
+                          device=dev)
+                wp.launch(kv.newton_values_kernel, dim=self.J_vals.shape[0],
+                          inputs=[self.C_vals, self.K_vals, self.J_vals, am, af * g * dt, self.A.values], device=dev)
+                wp.launch(kv.inverse_diagonal_kernel, dim=n, inputs=[self.A.values, self.diag_index, self.dinv],
+                          device=dev)
+                self.dV.zero_()
+                cg_it, _, _ = self.cg()
+                cg_total += int(cg_it)
+                self.change.zero_()
+                wp.launch(kv.update_change_kernel, dim=n,
+                          inputs=[self.V1, self.dV, self.scale, g * dt, self.change, self.bad], device=dev)
+                change, bad = float(self.change.numpy()[0]), int(self.bad.numpy()[0])
+            if bad:
+                raise ConvergenceError(
+                    f"thermal residual is not finite at t = {t_af:.6g} s (step {step_index})",
+                    t=t_af, step=step_index, quantity="thermal residual")
+            last = change
+            if change <= tol * ref:
+                wp.launch(kv.final_state_kernel, dim=n,
+                          inputs=[self.T_n, self.V_n, self.V1, float(dt), g, self.T_res], device=dev)
+                wp.copy(self.V_res, self.V1)
+                self.last_cg_iterations = cg_total
+                T1h, V1h = self.T_res.numpy().copy(), self.V_res.numpy().copy()
+                self._res = [T1h, V1h]            # a next step from this result finds it on the device
+                return T1h, V1h, it
+        raise ConvergenceError(
+            f"Newton did not converge at t = {t + dt:.6g} s (step {step_index}): last temperature "
+            f"correction {last:.3e} K after {max_iter} iterations (tolerance {tol * ref:.3e} K); "
+            "reduce solver.dt (or solver.thermal_dt) or raise solver.max_iterations",
+            t=t + dt, step=step_index, quantity="temperature correction")
