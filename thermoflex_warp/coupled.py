@@ -33,15 +33,17 @@ class CoupledStep:
         sim.mech.start_in_thermal_equilibrium(f_T, Kg_T)
 
     def thermal_loads(self, T):
-        """(elastic load vector, thermal-prestress Kg or None) of the thermal dof vector T."""
+        """(elastic load vector, thermal-prestress Kg or None) of the thermal dof vector T (host, or
+        a device array: then per-plate views of it)."""
+        if isinstance(T, wp.array):
+            off = self.sim.thermal.offsets
+            return self.sim.mech.structure.thermal_state([T[int(off[i]):int(off[i + 1])] for i in range(len(off) - 1)])
         return self.sim.mech.structure.thermal_state(self.sim.thermal.split(T))
 
     # ------------------------------------------------------------------ helpers
     def slopes(self, q):
         """Device slope fields (w, w_x, w_y, w_xy per node) of the elastic coordinates q."""
-        for arr, host in zip(self._slopes, self.sim.mech.structure.nodal_slopes(q)):
-            arr.assign(host)
-        return self._slopes
+        return self.sim.mech.structure.nodal_slopes_device(q, self._slopes)
 
     def fluxes(self, t, A_comp, q):
         """Element fluxes at time t for the computed attitude and deflection (device arrays per plate)."""
@@ -87,8 +89,10 @@ class CoupledStep:
             A_mid, q_mid = self._mid(s, trial, h)
             fluxes, _, _ = self.fluxes(t_mid, A_mid, q_mid)
             T1, V1, it_t = sim.thermal_step(T_n, V_n, s.t, h, lambda t, f=fluxes: f, step_index=step_index)
-            T_mid = T_n + self.w_mid * (T1 - T_n)
-            f_T, Kg_T = self.thermal_loads(T_mid)
+            if sim.krylov is not None:              # T_mid on the device, next to T_n and T_{n+1}
+                f_T, Kg_T = self.thermal_loads(sim.krylov.midpoint(self.w_mid))
+            else:
+                f_T, Kg_T = self.thermal_loads(T_n + self.w_mid * (T1 - T_n))
             mech.stepper.f_ext = lambda t, st_, f=f_T: f
             mech.stepper.kg_thermal = lambda t, st_, K=Kg_T: K
             trial, it_s = mech.stepper.step(s, h, step_index)

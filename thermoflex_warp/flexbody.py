@@ -167,6 +167,31 @@ class ReducedPlate(FlexiblePlate):
         self.M = sp.csr_matrix(Phi.T @ (full.M @ Phi))
         self.K = sp.csr_matrix(Phi.T @ (full.K @ Phi))
         self.mass, self.s0, self.J0, self.J00 = full.mass, full.s0, full.J0, full.J00
+        self._device_basis()
+
+    def _device_basis(self):
+        """The modes over all mesh dofs, (N, n) on the plate's device, for the per-step projection of
+        the thermal loads and the expansion of the slopes (kernels/reduced.py)."""
+        import warp as wp
+        fe = self.fe
+        dev = fe.device
+        basis = np.zeros((self.nf, fe.n))
+        basis[:, fe.free] = self.Phi.T
+        self._basis = wp.array(basis, dtype=wp.float64, device=dev)
+        self._partial = wp.zeros((self.nf, int(min(1024, fe.n))), dtype=wp.float64, device=dev)
+        self._y = wp.zeros(self.nf, dtype=wp.float64, device=dev)
+        self._q = wp.zeros(self.nf, dtype=wp.float64, device=dev)
+
+    def project_device(self, f_full) -> np.ndarray:
+        """Phi^T f for a device full-mesh load vector (only the N modal loads cross to the host)."""
+        from .kernels import reduced as kr
+        return kr.project(self._basis, f_full, self._partial, self._y, self.fe.device).numpy().copy()
+
+    def slopes_device(self, q, out):
+        """(w, w_x, w_y, w_xy) per node of the modal coordinates q into the device array out (n_nodes, 4)."""
+        from .kernels import reduced as kr
+        self._q.assign(np.ascontiguousarray(q, dtype=np.float64))
+        return kr.expand_slopes(self._basis, self._q, out, self.fe.device)
 
     def expand(self, q):
         return self.Phi @ q

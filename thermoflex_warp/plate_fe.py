@@ -107,6 +107,12 @@ class PlateFE:
         kp.launch_thermal_load(self.conn, self._T, self.qp, self.qw, self.props, self._fT, self.NT, self.device)
         return self.pattern.vector(self._fT)
 
+    def thermal_load_device(self, T: wp.array) -> wp.array:
+        """Device form of :meth:`thermal_load` for a device (T0, T1) array: the full-mesh load stays on
+        the device (its values are refreshed by the next call)."""
+        kp.launch_thermal_load(self.conn, T, self.qp, self.qw, self.props, self._fT, self.NT, self.device)
+        return self.pattern.vector_values(self._fT)
+
     def membrane_resultants(self, U: np.ndarray, thermal=True) -> wp.array:
         """N = A eps(u, v) - N_T (1, 1, 0) at the points for nodal dofs U (full numbering); N_T from the
         last thermal_load() call when ``thermal`` (else zero)."""

@@ -235,10 +235,16 @@ class Structure:
     def thermal_state(self, T_plates):
         """(elastic load vector, thermal-prestress Kg or None) of the plates' (T0, T1) fields, with one
         thermal-load kernel launch per plate."""
+        import warp as wp
         loads, kgs = [], []
         for i, (b, T) in enumerate(zip(self.bodies, T_plates)):
-            f_free = b.fe.thermal_load(T)[b.fe.free]
-            loads.append(b.project(f_free))
+            if isinstance(T, wp.array):             # device temperatures (krylov): the load stays there
+                f_dev = b.fe.thermal_load_device(T)
+                f_free = f_dev.numpy()[b.fe.free] if (self.stiffening or self.n_modes == 0) else None
+                loads.append(b.project_device(f_dev) if self.n_modes > 0 else f_free)
+            else:
+                f_free = b.fe.thermal_load(T)[b.fe.free]
+                loads.append(b.project(f_free))
             if self.stiffening:
                 kgs.append(self.stiff[i].thermal_from_load(f_free))
         Kg = sp.block_diag(kgs, format="csr") if self.stiffening else None
@@ -255,6 +261,16 @@ class Structure:
         for b, mesh, qp in zip(self.bodies, self.meshes, self.split(q)):
             out.append(bfs_value(mesh, b.nodal(qp).ravel(), *mesh.tip_point))
         return np.array(out)
+
+    def nodal_slopes_device(self, q, outs):
+        """Fill the device arrays ``outs`` (one (n_nodes, 4) per plate) with the slope fields of q:
+        expanded on the device for the reduced basis, copied from the host otherwise."""
+        for b, qp, out in zip(self.bodies, self.split(q), outs):
+            if self.n_modes > 0:
+                b.slopes_device(qp, out)
+            else:
+                out.assign(b.nodal(qp)[:, :4].copy())
+        return outs
 
     def nodal_slopes(self, q):
         """Per plate (n_nodes, 4) arrays (w, w_x, w_y, w_xy) for the heating kernel."""

@@ -69,6 +69,7 @@ class KrylovThermalStepper:
             self.T_n, self.V_n, self.V1 = wp.zeros(n, **d), wp.zeros(n, **d), wp.zeros(n, **d)
             self.T_af, self.V_am = wp.zeros(n, **d), wp.zeros(n, **d)
             self.T_res, self.V_res = wp.zeros(n, **d), wp.zeros(n, **d)     # the last converged step
+            self.T_mid = wp.zeros(n, **d)
             self.R, self.b, self.dV, self.r_rad = wp.zeros(n, **d), wp.zeros(n, **d), wp.zeros(n, **d), wp.zeros(n, **d)
             self.dinv = wp.zeros(n, **d)
             self.change = wp.zeros(1, **d)
@@ -115,6 +116,11 @@ class KrylovThermalStepper:
                 lo, hi = int(self.system.offsets[i]), int(self.system.offsets[i + 1])
                 p.radiation_device(self.T_af[lo:hi], q, self.r_rad[lo:hi],
                                    self.J_vals[self.nnz_offsets[i]:self.nnz_offsets[i + 1]])
+
+    def midpoint(self, w):
+        """Device array T_n + w (T_{n+1} - T_n) of the last step (the thermal state at t_n + w dt)."""
+        wp.launch(kv.lerp_kernel, dim=self.n, inputs=[self.T_n, self.T_res, float(w), self.T_mid], device=self.device)
+        return self.T_mid
 
     # ---------------------------------------------------------------- the step
     def step(self, T, V, t, dt, fluxes_at, scale=None, tol=1e-8, max_iter=30, step_index=None):
