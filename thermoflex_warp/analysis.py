@@ -14,7 +14,10 @@ def _lowest(K, M, count, shift):
         from scipy.linalg import eigh
         lam = eigh(K.toarray(), M.toarray(), eigvals_only=True)
         return np.sort(lam)[:k]
-    lam = spla.eigsh(K.tocsc(), k=k, M=M.tocsc(), sigma=shift, which="LM", return_eigenvectors=False)
+    from . import linalg
+    lu = linalg.factorize((K - shift * M).tocsc())
+    OPinv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+    lam = spla.eigsh(K.tocsc(), k=k, M=M.tocsc(), sigma=shift, which="LM", OPinv=OPinv, return_eigenvectors=False)
     return np.sort(lam)
 
 

@@ -18,8 +18,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
+from . import linalg
 from .attitude import matrix_to_rotvec, rotvec_to_matrix
 from .flexbody import skew
 from .integrator import ConvergenceError
@@ -131,7 +131,7 @@ class StructuralStepper:
         M, Q = self._mass_and_forces(s, s.t, s.Rdd, s.wd)[:2]
         if isinstance(M, BorderedMass):
             M = M.sparse()
-        return spla.spsolve(M.tocsc(), Q)
+        return linalg.solve(M, Q)
 
     # ------------------------------------------------------------------ equations
     def _mass_and_forces(self, s, t, Rdd, wd):
@@ -268,7 +268,7 @@ class StructuralStepper:
             Kt = Kt + Kg
         Ct = st.D_ff + st.coriolis_matrix(mid.w)
         Jff = ((1.0 - am) * st.M_ff + (1.0 - af) * (g * h * Ct + b * h * h * Kt)).tocsc()
-        lu_ff = spla.splu(Jff)
+        lu_ff = linalg.factorize(Jff)
         if not nr:
             return lu_ff.solve
         Mrr, Mrf, I = rigid

@@ -15,8 +15,8 @@ spectral radius rho_inf.  The loads and heating act at t_n + dt / (1 + rho_inf).
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
+from . import linalg
 from .timing import timed
 
 
@@ -46,7 +46,7 @@ class FirstOrderAlpha:
 
     def initial_rate(self, C, F0) -> np.ndarray:
         """Consistent initial rate: C V_0 = -F(T_0, t_0)."""
-        return spla.spsolve(C.tocsc(), -F0)
+        return linalg.solve(C, -F0)
 
     def step(self, T, V, t, dt, C, residual, scale, tol=1e-8, max_iter=30, step_index=None):
         """One step.  ``residual(T_af, t_af) -> (F, dF/dT)``.  ``scale`` turns dof changes into kelvin.
@@ -70,7 +70,7 @@ class FirstOrderAlpha:
                     t=t_af, step=step_index, quantity="thermal residual")
             with timed("solve"):
                 M = (am * C + (af * g * dt) * J).tocsc()
-                dV = spla.spsolve(M, -R)
+                dV = linalg.solve(M, -R)
             V1 = V1 + dV
             change = float(np.max(np.abs(scale * (g * dt) * dV)))
             last = change

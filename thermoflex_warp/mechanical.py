@@ -5,6 +5,7 @@ Attitude modes (DESIGN.md section 2): ``free`` (no external torque), ``prescribe
 on the hub towards ``target``).
 """
 
+from . import linalg
 from .attitude import matrix_to_quat, resolve_attitude, rotation_angle_deg
 from .dynamics import SecondOrderAlpha, StructuralStepper, pd_torque
 from .structure import Structure
@@ -34,10 +35,9 @@ class MechanicalModel:
         """Start from the static deflection under the initial thermal loads (membrane expansion and
         bending of the initial T0/T1 field), at rest relative to the hub, so that the run does not
         begin with a thermal load step that no physical satellite sees."""
-        import scipy.sparse.linalg as spla
         st = self.structure
         K = st.K_ff if Kg_T is None else (st.K_ff + Kg_T)
-        q0 = spla.spsolve(K.tocsc(), f_T)
+        q0 = linalg.solve(K, f_T)
         self.stepper.f_ext = lambda t, s, f=f_T: f
         self.stepper.kg_thermal = lambda t, s, K=Kg_T: K
         self.state = self.stepper.initial_state(self.attitude.A0, self.attitude.omega0, q0)

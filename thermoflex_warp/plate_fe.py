@@ -131,7 +131,10 @@ class PlateFE:
             lam, vec = eigh(K.toarray(), M.toarray())
             lam, vec = lam[:k], vec[:, :k]
         else:
-            lam, vec = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM")
+            from . import linalg
+            lu = linalg.factorize(K)
+            OPinv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+            lam, vec = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM", OPinv=OPinv)
             o = np.argsort(lam)
             lam, vec = lam[o], vec[:, o]
         full = np.zeros((self.n, k))

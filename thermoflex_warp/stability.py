@@ -22,9 +22,9 @@ w, T_d the tip temperature difference [K]:
     tau s^3 + (1 + 2 zeta w tau) s^2 + (2 zeta w + w^2 tau) s + w^2 (1 + K) = 0.
 """
 import numpy as np
-import scipy.sparse.linalg as spla
 import warp as wp
 
+from . import linalg
 from .config import CaseError, load_case
 
 
@@ -71,7 +71,7 @@ class StabilityModel:
                 T = sim.thermal.solve_steady(self.fluxes(q), T)
             f_T, Kg_T = sim.coupled.thermal_loads(T)
             Kt = self.st.K_ff if Kg_T is None else self.st.K_ff + Kg_T
-            q_new = spla.spsolve(Kt.tocsc(), f_T)
+            q_new = linalg.solve(Kt, f_T)
             done = np.max(np.abs(q_new - q)) <= 1e-10 * max(np.max(np.abs(q_new)), 1e-12)
             q = q_new
             if done:

@@ -21,8 +21,8 @@ Unit-load membrane solutions and their Kg are precomputed; each step combines th
 """
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
+from . import linalg
 from .assembly import PatternStack
 from .flexbody import FlexiblePlate, ReducedPlate, skew
 from .mesh import PlateMesh
@@ -41,7 +41,7 @@ class PlateStiffening:
         dirs = fe.direction[free]
         self.mem = np.flatnonzero(dirs != 2)           # membrane dofs among the free ones
         Kmm = body.K[self.mem][:, self.mem].tocsc()
-        self.lu = spla.splu(Kmm)
+        self.lu = linalg.factorize(Kmm)
         loads = []
         for k in range(3):                              # frame acceleration a_P = e_k
             loads.append(-body.Sbar[k])

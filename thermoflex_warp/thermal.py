@@ -14,6 +14,7 @@ import numpy as np
 import scipy.sparse as sp
 import warp as wp
 
+from . import linalg
 from .assembly import FixedPattern
 from .kernels import thermal as kth
 from .mesh import PlateMesh
@@ -149,12 +150,11 @@ class ThermalSystem:
 
     def solve_steady(self, fluxes, T_guess: np.ndarray, tol=1e-11, max_iter=60) -> np.ndarray:
         """Steady temperatures F(T) = 0 for frozen fluxes, by Newton from T_guess."""
-        import scipy.sparse.linalg as spla
         T = np.array(T_guess, dtype=float)
         scale = self.scale()
         for _ in range(max_iter):
             F, J = self.residual_tangent(T, fluxes)
-            dT = spla.spsolve(J.tocsc(), -F)
+            dT = linalg.solve(J, -F)
             if not np.all(np.isfinite(dT)):
                 raise RuntimeError("steady thermal solve failed: singular tangent (no radiation and no root sink?)")
             # damp steps that would take a temperature below 10 % of its value (T^4 radiation)

@@ -1,0 +1,42 @@
+"""Sparse direct solves (SuperLU) for the matrices of this model.
+
+Every matrix factorised here is symmetric positive definite (capacity, conduction, the thermal
+Newton matrix, membrane stiffness, the clamped stiffness) or positive real (the structural
+Newton block ``c_m M + c_d (D + G) + c_k (K + Kg)``: its symmetric part is positive definite,
+the Coriolis part G skew), so an LU without pivoting exists and is stable.  SuperLU's
+symmetric mode (minimum-degree ordering of A^T + A, diagonal pivots) then gives far less fill
+than its default (COLAMD with partial pivoting): on the 100 x 50 plate's clamped tangent
+(3.1e4 dofs) 5.9e6 instead of 1.26e7 factor entries, factorisation 0.39 s instead of 1.29 s
+and a solve 2.5 times faster (docs/performance.md).  Partial pivoting with the minimum-degree
+ordering is the worst of both (250 s there), so it is never used.  Should a matrix not
+factor this way (a zero pivot, or a test solve whose backward error exceeds 1e-8), SciPy's
+default is used instead.
+"""
+import numpy as np
+import scipy.sparse.linalg as spla
+
+SYMMETRIC = dict(permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+
+
+def factorize(A, check=True):
+    """SuperLU factor of A (CSC) with the symmetric-mode options; falls back to SciPy's defaults
+    if the symmetric-mode factor fails or its solve of a test vector misses by over 1e-8."""
+    A = A.tocsc()
+    try:
+        lu = spla.splu(A, **SYMMETRIC)
+        if not check:
+            return lu
+        b = np.cos(np.arange(A.shape[0], dtype=float))
+        x = lu.solve(b)
+        # normwise backward error of the test solve (a stable LU gives ~1e-16 times a small factor)
+        if np.all(np.isfinite(x)) and np.max(np.abs(A @ x - b)) <= 1e-8 * (abs(A).max() * np.max(np.abs(x))
+                                                                              + np.max(np.abs(b))):
+            return lu
+    except RuntimeError:
+        pass
+    return spla.splu(A)
+
+
+def solve(A, b):
+    """x = A^-1 b by :func:`factorize` (no residual check: b itself is solved)."""
+    return factorize(A, check=False).solve(np.asarray(b, dtype=float))
