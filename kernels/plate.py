@@ -257,3 +257,21 @@ def launch_thermal_load(conn, T, qp, qw, props, f, NT, device):
 
 def launch_membrane_resultants(conn, U, NT, qp, qw, props, N, device):
     wp.launch(membrane_resultants_kernel, dim=conn.shape[0], inputs=[conn, U, NT, qp, qw, props, N], device=device)
+
+
+@wp.kernel
+def point_shapes_kernel(qp: wp.array2d(dtype=wp.float64), p: PlateProps, out: wp.array3d(dtype=wp.float64)):
+    """Values and x-, y-derivatives of the 24 element shape functions at each quadrature point,
+    out[q, i, (v, dx, dy)] (identical for every element of the uniform mesh)."""
+    q = wp.tid()
+    v, dx, dy, dxx, dyy, dxy = psi_all(qp[q, 0], qp[q, 1], p.a, p.b)
+    for i in range(24):
+        out[q, i, 0] = v[i]
+        out[q, i, 1] = dx[i]
+        out[q, i, 2] = dy[i]
+
+
+def point_shapes(qp, props, device):
+    out = wp.zeros((qp.shape[0], 24, 3), dtype=wp.float64, device=device)
+    wp.launch(point_shapes_kernel, dim=qp.shape[0], inputs=[qp, props, out], device=device)
+    return out.numpy()

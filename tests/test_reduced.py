@@ -36,3 +36,49 @@ def test_transient_converges_to_the_full_model():
         errs.append(np.max(np.abs(r["tip_deflection"] - ref["tip_deflection"])) / scale)
         assert r["tip_temperature_mean"].shape == ref["tip_temperature_mean"].shape
     assert errs[0] > errs[1] > errs[2] and errs[2] < 0.01, errs
+
+
+def _random_temperatures(mesh, seed=1):
+    rng = np.random.default_rng(seed)
+    T = np.zeros(mesh.n_thermal_dofs)
+    T[0::2] = 290.0 + 30.0 * rng.random(mesh.n_nodes)      # non-uniform T0: real membrane stresses
+    T[1::2] = rng.normal(0.0, 20.0, mesh.n_nodes)
+    return T
+
+
+def test_precomputed_thermal_prestress_equals_the_projected_one(device):
+    """prestress.py: Kg_r(T) = H^T (T0 - T_ref) (adjoint form, one membrane solve per mode pair) equals
+    Phi^T Kg(N(T)) Phi with N from a membrane solve of this T (structure.py), for T on the host and on
+    the device.  Both are exact for the discretisation, so they agree to the round-off of the membrane
+    solves: 1e-9 of the largest entry (condition number of K_mm ~ 1e4 here times 1e-16, with margin)."""
+    import warp as wp
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [10, 5], "structure.modes": 6})
+    st = Structure(case, device)
+    stiff, mesh = st.stiff[0], st.meshes[0]
+    T = _random_temperatures(mesh)
+    ref = stiff.thermal(T).toarray()
+    assert np.abs(ref).max() > 1.0                          # the field does stress the plate
+    for Tin in (T, wp.array(T, dtype=wp.float64, device=device)):
+        fast = stiff.thermal_fast(Tin).toarray()
+        assert np.abs(fast - ref).max() <= 1e-9 * np.abs(ref).max()
+    # uniform T0 with the sliding root: free expansion, no prestress (docs/structure.md)
+    Tu = np.zeros(mesh.n_thermal_dofs)
+    Tu[0::2] = 350.0
+    assert np.abs(stiff.thermal_fast(Tu).toarray()).max() <= 1e-9 * np.abs(ref).max()
+
+
+def test_device_projection_and_slopes_match_host(device):
+    """kernels/reduced.py: Phi^T f and the expanded slope field on the device equal the host products
+    (same terms, a fixed summation order; round-off 1e-12 of the largest term)."""
+    import warp as wp
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [10, 5], "structure.modes": 8})
+    st = Structure(case, device)
+    b = st.bodies[0]
+    fe = b.fe
+    f = np.random.default_rng(2).normal(size=fe.n)
+    f_dev = wp.array(f, dtype=wp.float64, device=device)
+    host = b.project(f[fe.free])
+    assert np.abs(b.project_device(f_dev) - host).max() <= 1e-12 * np.abs(b.Phi).max() * np.abs(f).sum()
+    q = np.linspace(-1.0, 1.0, b.nf)
+    out = wp.zeros((fe.mesh.n_nodes, 4), dtype=wp.float64, device=device)
+    np.testing.assert_allclose(b.slopes_device(q, out).numpy(), b.nodal(q)[:, :4], rtol=0, atol=1e-12 * np.abs(b.Phi).max())

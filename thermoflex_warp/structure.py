@@ -95,6 +95,8 @@ class ReducedStiffening:
         self.unit = PatternStack([sp.csr_matrix(P.T @ (full.unit.combine(np.eye(len(full.unit))[k]) @ P))
                                   for k in range(len(full.unit))])
         self.coefficients = full.coefficients
+        from .prestress import ReducedThermalPrestress
+        self.prestress = ReducedThermalPrestress(full, body)     # exact, linear in T0: one product a step
 
     def inertial(self, a_P, wd_P, w_P):
         return self.unit.combine(self.coefficients(a_P, wd_P, w_P))
@@ -103,9 +105,9 @@ class ReducedStiffening:
         P = self.body.Phi
         return sp.csr_matrix(P.T @ (self.full.thermal(T) @ P))
 
-    def thermal_from_load(self, f_free):
-        P = self.body.Phi
-        return sp.csr_matrix(P.T @ (self.full.thermal_from_load(f_free) @ P))
+    def thermal_fast(self, T):
+        """The same matrix as :meth:`thermal`, from the precomputed operator (T host or device)."""
+        return self.prestress.matrix(T)
 
 
 class Structure:
@@ -237,16 +239,17 @@ class Structure:
         thermal-load kernel launch per plate."""
         import warp as wp
         loads, kgs = [], []
+        reduced = self.n_modes > 0
         for i, (b, T) in enumerate(zip(self.bodies, T_plates)):
             if isinstance(T, wp.array):             # device temperatures (krylov): the load stays there
                 f_dev = b.fe.thermal_load_device(T)
-                f_free = f_dev.numpy()[b.fe.free] if (self.stiffening or self.n_modes == 0) else None
-                loads.append(b.project_device(f_dev) if self.n_modes > 0 else f_free)
+                loads.append(b.project_device(f_dev) if reduced else f_dev.numpy()[b.fe.free])
+                f_free = loads[-1]
             else:
                 f_free = b.fe.thermal_load(T)[b.fe.free]
                 loads.append(b.project(f_free))
             if self.stiffening:
-                kgs.append(self.stiff[i].thermal_from_load(f_free))
+                kgs.append(self.stiff[i].thermal_fast(T) if reduced else self.stiff[i].thermal_from_load(f_free))
         Kg = sp.block_diag(kgs, format="csr") if self.stiffening else None
         return np.concatenate(loads), Kg
 
