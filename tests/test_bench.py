@@ -23,3 +23,23 @@ def test_bench_quick_json(capsys):
         assert d["conduction"] < 1e-13 and d["membrane"] < 1e-13
         assert d["bending"] < 1e-9 and d["bfs_mass"] < 1e-8
         assert r["step_s"] > r["solve_s"] > 0 and r["step_s_reduced"] > 0
+        assert r["thermal_step_direct_s"] > 0 and r["thermal_step_krylov_s"] > 0
+        assert r["setup_s"] > 0 and r["setup_s_reduced"] > 0 and r["modes"] == 20
+
+
+def test_bench_parts_and_bad_input(capsys):
+    """--parts limits the measurements (the others stay None); unknown parts exit 2 naming the flag."""
+    assert main(["bench", "--sizes", "8x4", "--parts", "flux", "--json"]) == 0
+    (r,) = json.loads(capsys.readouterr().out)
+    assert r["flux_s"] > 0 and r["assemble_s"] is None and r["step_s"] is None
+    assert main(["bench", "--sizes", "8x4", "--parts", "flux,gpu"]) == 2
+    assert "--parts" in capsys.readouterr().err
+
+
+def test_fit_exponent_recovers_a_power_law():
+    """The least-squares log-log slope of cost = c dofs^p is p (exact data), only over 1e4..1.1e6 dofs."""
+    from thermoflex_warp.bench import fit_exponent
+    rows = [{"dofs": d, "step_s": 3e-7 * d ** 1.3} for d in (1e3, 1.3e4, 5e4, 2e5, 1e6, 4e6)]
+    rows[0]["step_s"] = rows[-1]["step_s"] = 1.0          # outside the range: must be ignored
+    assert abs(fit_exponent(rows, "step_s") - 1.3) < 1e-12
+    assert fit_exponent(rows[:2], "step_s") is None

@@ -7,7 +7,9 @@ scikit-fem on the same mesh and elements (ElementQuadBFS bending and mass, bilin
 capacity and plane-stress membrane), checked equal and timed in the same process; the heating
 kernel's time and achieved bandwidth (the bytes it must move) beside the device's copy
 bandwidth; a coupled step (full model, and the reduced structure with 20 modes) split into
-heating, assembly, solve and the rest; peak host and GPU memory.
+heating, assembly, solve and the rest, with its setup time; thermal-only steps with the direct
+and the Krylov solve side by side; the exponent of step cost against dofs (least squares);
+peak host and GPU memory.
 """
 import json
 import resource
@@ -108,32 +110,83 @@ def _compare(fe, th, sk):
     return {k: float(abs(a - b).max() / abs(b).max()) for k, (a, b) in pairs.items()}
 
 
-def _step_timing(nx, ny, device, modes, steps):
+def _case(nx, ny, modes, linear_solver):
     from .config import load_case
-    from .simulation import Simulation
-    case = load_case("leo-solar-array").override({"plate.0.mesh": [nx, ny], "structure.modes": modes,
-                                                  "attitude.angular_velocity": [0.0, 0.02, 0.01]})
-    sim = Simulation(case, device=device)
-    sim.prepare()
-    sim.coupled.step(case.solver.dt, 1)           # warm-up (factorisation, kernel load)
-    timing.enable(device)
-    t0 = time.perf_counter()
-    for k in range(steps):
-        sim.coupled.step(case.solver.dt, k + 2)
-    total = (time.perf_counter() - t0) / steps
+    return load_case("leo-solar-array").override({"plate.0.mesh": [nx, ny], "structure.modes": modes,
+                                                  "attitude.angular_velocity": [0.0, 0.02, 0.01],
+                                                  "solver.linear_solver": linear_solver})
+
+
+def _split(total, steps):
     t = {k: v / steps for k, v in timing.TIMERS.items()}
-    timing.disable()
     rest = total - sum(t.get(k, 0.0) for k in ("heating", "assembly", "solve"))
     return {"step_s": total, "heating_s": t.get("heating", 0.0), "assembly_step_s": t.get("assembly", 0.0),
             "solve_s": t.get("solve", 0.0), "rest_s": rest}
 
 
-def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=None, steps=5):
+def _step_timing(nx, ny, device, modes, steps, linear_solver):
+    """A coupled step (after one warm-up step: factorisations, kernel loads), split by the timers."""
+    from .simulation import Simulation
+    case = _case(nx, ny, modes, linear_solver)
+    t0 = time.perf_counter()
+    sim = Simulation(case, device=device)
+    sim.prepare()
+    setup = time.perf_counter() - t0
+    sim.coupled.step(case.solver.dt, 1)
+    timing.enable(device)
+    t0 = time.perf_counter()
+    for k in range(steps):
+        sim.coupled.step(case.solver.dt, k + 2)
+    out = _split((time.perf_counter() - t0) / steps, steps)
+    timing.disable()
+    out["setup_s"] = setup
+    out["passes"] = sim.coupled.last_outer
+    if sim.krylov is not None:
+        out["cg_iterations"] = sim.krylov.last_cg_iterations
+    return out
+
+
+def _thermal_step_timing(nx, ny, device, steps, linear_solver):
+    """Thermal-only steps at the structural dt (the heating and the T0/T1 Newton), for the
+    Krylov-against-direct comparison on the same mesh and device."""
+    from .simulation import Simulation
+    case = _case(nx, ny, 0, linear_solver).override({"solver.thermal_dt": 0.05})
+    sim = Simulation(case, device=device, thermal_only=True)
+    sim.prepare()
+    with wp.ScopedDevice(sim.device):
+        sim.t = 30.0                  # in sunlight, past the eclipse exit
+        sim._step(0.05)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            sim._step(0.05)
+            sim.t += 0.05
+        return (time.perf_counter() - t0) / steps
+
+
+PARTS = ("assembly", "skfem", "flux", "thermal", "full", "reduced")
+
+
+def fit_exponent(rows, key, lo=1e4, hi=1.1e6):
+    """Least-squares slope of log(row[key]) against log(dofs) over lo <= dofs <= hi (None below 2 rows)."""
+    pts = [(r["dofs"], r[key]) for r in rows if r.get(key) and lo <= r["dofs"] <= hi]
+    if len(pts) < 2:
+        return None
+    x, y = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=None, steps=5, modes=20,
+          parts=PARTS, full_limit=None):
+    """The table's rows (one per mesh).  ``parts`` picks the measurements (PARTS); the full-model
+    coupled step runs up to ``full_limit`` structural dofs, the reduced one (``modes`` per plate) and
+    the thermal steps up to ``step_limit``; scikit-fem up to ``skfem_limit``."""
     device = resolve_device(device)
     cuda = device.startswith("cuda")
     ladder = sizes or (QUICK if quick else (GPU_LADDER if cuda else CPU_LADDER))
-    step_limit = step_limit or (2e4 if quick else (2e5 if cuda else 5e4))
+    step_limit = step_limit or (2e4 if quick else (1.1e6 if cuda else 5e4))
+    full_limit = full_limit or (2e4 if quick else (2.1e5 if cuda else 5e4))
     skfem_limit = skfem_limit or (2e4 if quick else 1.1e6)
+    solver = "krylov" if cuda else "direct"
     from types import SimpleNamespace as NS
     mat = NS(density=2700.0, youngs_modulus=68.9e9, poisson_ratio=0.33, expansion=23.6e-6, conductivity=167.0,
              conductivity_z=167.0, specific_heat=896.0, reference_temperature=293.15)
@@ -147,36 +200,42 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
         for nx, ny in ladder:
             mesh = PlateMesh(2.0, 1.0, nx, ny)
             row = {"mesh": f"{nx}x{ny}", "nodes": mesh.n_nodes, "dofs": mesh.n_structural_dofs,
-                   "thermal_dofs": mesh.n_thermal_dofs, "device": device}
-            fe = PlateFE(mesh, plate, mat, device)
-            th = PlateThermal(mesh, plate, mat, 293.15, device)
-            row["assemble_s"] = _median_time(lambda: (fe.assemble_constant(), th.assemble_constant()), device, 3)
-            row["assemble_skfem_s"] = row["skfem_basis_s"] = row["skfem_max_rel_diff"] = None
-            if row["dofs"] <= skfem_limit:
-                try:
-                    sk = skfem_assembly(mesh, plate.thickness, mat)
-                    row["assemble_skfem_s"], row["skfem_basis_s"] = sk[0], sk[1]
-                    diff = _compare(fe, th, sk)
-                    row["skfem_rel_diff"] = diff
-                    row["skfem_max_rel_diff"] = max(diff.values())
-                except ImportError:
-                    pass
-            heat = PlateHeating(mesh, plate, env, device)
-            slopes = wp.array(np.random.default_rng(0).normal(0, 1e-3, (mesh.n_nodes, 4)), dtype=wp.float64)
-            prm = heat.params(envi, np.eye(3), True)
-            row["flux_s"] = _median_time(lambda: heat.element_fluxes(prm, slopes), device, 10)
-            nq = mesh.quadrature[0].shape[0]
-            nbytes = mesh.n_elements * (4 * 4 + nq * 6 * 8) + mesh.n_nodes * 4 * 8
-            row["flux_gbps"] = nbytes / row["flux_s"] / 1e9
-            row["copy_gbps"] = copy
-            for key, modes in (("full", 0), ("reduced", 20)):
-                if row["dofs"] <= step_limit or modes:
-                    if row["dofs"] > 4 * step_limit:
-                        continue
-                    st = _step_timing(nx, ny, device, modes, steps)
-                    row.update({(k if key == "full" else f"{k}_reduced"): v for k, v in st.items()})
-            row.setdefault("step_s", None)
-            row.setdefault("solve_s", None)
+                   "thermal_dofs": mesh.n_thermal_dofs, "device": device, "linear_solver": solver, "modes": modes}
+            for k in ("assemble_s", "assemble_skfem_s", "skfem_basis_s", "skfem_max_rel_diff", "flux_s", "flux_gbps",
+                      "step_s", "solve_s", "step_s_reduced"):
+                row[k] = None
+            if "assembly" in parts or "skfem" in parts:
+                fe = PlateFE(mesh, plate, mat, device)
+                th = PlateThermal(mesh, plate, mat, 293.15, device)
+                row["assemble_s"] = _median_time(lambda: (fe.assemble_constant(), th.assemble_constant()), device, 3)
+                if "skfem" in parts and row["dofs"] <= skfem_limit:
+                    try:
+                        sk = skfem_assembly(mesh, plate.thickness, mat)
+                        row["assemble_skfem_s"], row["skfem_basis_s"] = sk[0], sk[1]
+                        diff = _compare(fe, th, sk)
+                        row["skfem_rel_diff"] = diff
+                        row["skfem_max_rel_diff"] = max(diff.values())
+                        del sk
+                    except ImportError:
+                        pass
+                del fe, th
+            if "flux" in parts:
+                heat = PlateHeating(mesh, plate, env, device)
+                slopes = wp.array(np.random.default_rng(0).normal(0, 1e-3, (mesh.n_nodes, 4)), dtype=wp.float64)
+                prm = heat.params(envi, np.eye(3), True)
+                row["flux_s"] = _median_time(lambda: heat.element_fluxes(prm, slopes), device, 10)
+                nq = mesh.quadrature[0].shape[0]
+                nbytes = mesh.n_elements * (4 * 4 + nq * 6 * 8) + mesh.n_nodes * 4 * 8
+                row["flux_gbps"] = nbytes / row["flux_s"] / 1e9
+                row["copy_gbps"] = copy
+            if "thermal" in parts and row["dofs"] <= step_limit:
+                for ls in ("direct", "krylov"):
+                    row[f"thermal_step_{ls}_s"] = _thermal_step_timing(nx, ny, device, steps, ls)
+            if "full" in parts and row["dofs"] <= full_limit:
+                row.update(_step_timing(nx, ny, device, 0, steps, solver))
+            if "reduced" in parts and row["dofs"] <= step_limit:
+                st = _step_timing(nx, ny, device, modes, steps, solver)
+                row.update({f"{k}_reduced": v for k, v in st.items()})
             row["peak_mem_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
             row["peak_gpu_mem_mb"] = (wp.get_mempool_used_mem_high(device) / 2 ** 20
                                       if cuda and wp.is_mempool_enabled(device) else None)
@@ -189,16 +248,19 @@ def print_table(rows, stream=None):
     out = stream or sys.stdout
     cols = [("mesh", "{:>9}"), ("nodes", "{:>8}"), ("dofs", "{:>8}"), ("assemble_s", "{:>10.4f}"),
             ("assemble_skfem_s", "{:>10.4f}"), ("flux_s", "{:>9.2e}"), ("flux_gbps", "{:>7.1f}"),
-            ("step_s", "{:>8.4f}"), ("solve_s", "{:>8.4f}"), ("step_s_reduced", "{:>8.4f}"), ("peak_mem_mb", "{:>8.0f}")]
-    print(" ".join(f"{c:>{len(f.format(0)) if 's}' not in f else 9}}" for c, f in cols), file=out)
-    for r in rows:
-        cells = []
-        for c, f in cols:
-            v = r.get(c)
-            cells.append(("{:>9}".format("-") if v is None else f.format(v)))
-        print(" ".join(cells), file=out)
+            ("step_s", "{:>8.4f}"), ("solve_s", "{:>8.4f}"), ("step_s_reduced", "{:>8.4f}"),
+            ("thermal_step_direct_s", "{:>8.4f}"), ("thermal_step_krylov_s", "{:>8.4f}"), ("peak_mem_mb", "{:>8.0f}")]
+    cells = [[("-" if r.get(c) is None else f.format(r[c]).strip()) for c, f in cols] for r in rows]
+    width = [max([len(c)] + [len(row[i]) for row in cells]) for i, (c, _) in enumerate(cols)]
+    print(" ".join(f"{c:>{w}}" for (c, _), w in zip(cols, width)), file=out)
+    for row in cells:
+        print(" ".join(f"{v:>{w}}" for v, w in zip(row, width)), file=out)
     if rows and rows[0].get("copy_gbps"):
         print(f"device copy bandwidth {rows[0]['copy_gbps']:.0f} GB/s (read + write)", file=out)
+    for key in ("step_s", "step_s_reduced", "thermal_step_krylov_s"):
+        e = fit_exponent(rows, key)
+        if e is not None:
+            print(f"{key} ~ dofs^{e:.2f} (least squares over 1e4..1.1e6 dofs)", file=out)
 
 
 def main_json(rows):

@@ -65,6 +65,12 @@ def build_parser():
     bn.add_argument("--json", action="store_true", help="print a list of rows as JSON")
     bn.add_argument("--quick", action="store_true", help="small meshes only (under a minute on a CPU)")
     bn.add_argument("--sizes", default=None, help="meshes, e.g. 16x8,64x32 (default: the ladder of the device)")
+    bn.add_argument("--modes", type=int, default=20, help="modes per plate of the reduced step (default 20)")
+    bn.add_argument("--steps", type=int, default=5, help="timed coupled steps per row (default 5)")
+    bn.add_argument("--parts", default=None,
+                    help="comma list of assembly,skfem,flux,thermal,full,reduced (default: all)")
+    bn.add_argument("--full-limit", type=float, default=None, metavar="DOFS",
+                    help="largest mesh (structural dofs) for the full-model step (default 2.1e5 on CUDA, 5e4 on CPU)")
     sub.add_parser("cases", help="list the bundled cases")
     return ap
 
@@ -205,7 +211,16 @@ def cmd_bench(args):
         except ValueError:
             print(f"thermoflex: --sizes = {args.sizes!r}: allowed e.g. 16x8,64x32", file=sys.stderr)
             return EXIT_BAD_INPUT
-    rows = bench(args.device, quick=args.quick, sizes=sizes)
+    from .bench import PARTS
+    parts = PARTS if not args.parts else tuple(p.strip() for p in args.parts.split(","))
+    bad = [p for p in parts if p not in PARTS]
+    if bad or args.modes < 1 or args.steps < 1:
+        what = (f"--parts = {args.parts!r}: allowed {', '.join(PARTS)}" if bad else
+                f"--modes = {args.modes}, --steps = {args.steps}: allowed >= 1")
+        print(f"thermoflex: {what}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    rows = bench(args.device, quick=args.quick, sizes=sizes, modes=args.modes, steps=args.steps, parts=parts,
+                 full_limit=args.full_limit)
     if args.json:
         print(main_json(rows))
     else:
