@@ -1,0 +1,23 @@
+#!/bin/bash
+# Runs on the GPU machine (../shared/tools/warp-gpu/README.md): install, CUDA tests, bench phases.
+#   bench/gpu_session.sh install          # after the first call staged .gpu/warp.part.00 in $HOME/wstage
+#   bench/gpu_session.sh tests            # the CUDA-selected tests, from a copy (the repo root would shadow the install)
+#   bench/gpu_session.sh bench ARGS...    # thermoflex bench --device cuda:0 --json ARGS  -> $OUT/bench-<tag>.json
+set -e
+export PYTHONPATH=$HOME/tfw:$HOME/site PATH=$HOME/tfw/bin:$PATH
+what=$1; shift
+case $what in
+  install)
+    mkdir -p $HOME/site && cat $HOME/wstage/warp.part.00 .gpu/warp.part.01 | xz -d -T0 | tar -x -C $HOME/site
+    if [ -d .gpu/dask ]; then python3 -m pip install -q --no-index --no-deps --target $HOME/site .gpu/dask/*.whl; fi
+    python3 -m pip install -q --no-deps --no-build-isolation --no-index --target $HOME/tfw .
+    python3 -c "import warp, thermoflex_warp.kernels; warp.init(); print('warp', warp.__version__)" ;;
+  tests)
+    rm -rf /tmp/t2 && mkdir /tmp/t2 && cp -r tests examples /tmp/t2 && cd /tmp/t2
+    python3 -m pytest -q -p no:cacheprovider tests -k cuda "$@" ;;
+  bench)
+    tag=$1; shift
+    mkdir -p /tmp/b && cd /tmp/b
+    python3 -m thermoflex_warp bench --device cuda:0 --json "$@" > ${OUT:-/tmp}/bench-$tag.json
+    python3 -c "import json,sys; from thermoflex_warp.bench import print_table; print_table(json.load(open(sys.argv[1])))" ${OUT:-/tmp}/bench-$tag.json ;;
+esac
