@@ -72,3 +72,21 @@ def test_krylov_coupled_run_matches_direct():
         a, b = r["direct"][name], r["krylov"][name]
         scale = max(np.max(np.abs(a)), floor)
         assert np.max(np.abs(a - b)) <= 1e-7 * scale, name
+
+
+def test_modified_newton_keeps_the_factor_and_the_solution(device):
+    """integrator.FirstOrderAlpha.step with a cache (modified Newton): the residual is exact, so each
+    step equals plain Newton's to the tolerance (bound as above), while one factorisation serves
+    many steps of the same dt (the radiation tangent is ~1e-4 of the Newton matrix at dt = 0.05 s)."""
+    sim = _thermal_sim(device)
+    fl = sim._fluxes_factory()
+    res = lambda T, t: sim.thermal.residual_tangent(T, fl(t))
+    cache = {}
+    Tp, Vp, Tm, Vm = sim.T, sim.V, sim.T, sim.V
+    for k in range(6):
+        t = 25.0 + 0.05 * k                       # through the penumbra: the fluxes change each step
+        Tp, Vp, _ = sim.integrator.step(Tp, Vp, t, 0.05, sim.thermal.C, res, sim._scale, tol=TOL)
+        Tm, Vm, _ = sim.integrator.step(Tm, Vm, t, 0.05, sim.thermal.C, res, sim._scale, tol=TOL, cache=cache)
+        ref = np.max(np.abs(sim._scale * Tp))
+        assert np.max(np.abs(sim._scale * (Tp - Tm))) <= 10 * TOL * ref
+    assert cache["factorizations"] == 1

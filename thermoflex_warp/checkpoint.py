@@ -33,6 +33,7 @@ def write_checkpoint(sim, directory, partial_results, t_end=None):
         for f in MECH_FIELDS:
             arrays[f"mech_{f}"] = np.asarray(getattr(sim.mech.state, f))
         sim.mech.stepper._lu = None
+    sim._thermal_factor = {}
     for k, v in sim._records.items():
         arrays[f"rec_{k}"] = np.asarray(v)
     meta = {"kind": sim.kind, "coupling": sim.coupling, "device": sim.device, "t_end": t_end}

@@ -28,6 +28,10 @@ class ConvergenceError(RuntimeError):
         self.t, self.step, self.quantity = t, step, quantity
 
 
+#: a kept Newton factor is refreshed when an iteration shrinks the correction by less than this
+MODIFIED_NEWTON_RATE = 0.1
+
+
 @dataclass(frozen=True)
 class FirstOrderAlpha:
     rho_inf: float = 0.6
@@ -48,17 +52,27 @@ class FirstOrderAlpha:
         """Consistent initial rate: C V_0 = -F(T_0, t_0)."""
         return linalg.solve(C, -F0)
 
-    def step(self, T, V, t, dt, C, residual, scale, tol=1e-8, max_iter=30, step_index=None):
+    def step(self, T, V, t, dt, C, residual, scale, tol=1e-8, max_iter=30, step_index=None, cache=None):
         """One step.  ``residual(T_af, t_af) -> (F, dF/dT)``.  ``scale`` turns dof changes into kelvin.
 
         Converged when max|scale * dT_{n+1}| <= tol * max(max|scale*T|, 1 K).  Returns
         (T_{n+1}, V_{n+1}, iterations).
+
+        ``cache`` (a dict kept by the caller) turns on modified Newton: the factor of the Newton
+        matrix is kept across iterations and steps of the same dt and refreshed only when an
+        iteration contracts the correction by less than ``MODIFIED_NEWTON_RATE``.  The residual is
+        always exact, so the converged step is the same to the tolerance; only the rate changes, and
+        it stays fast because the radiation tangent is a small part of the matrix (4 eps sigma T^3
+        ~ 5 W/(m^2 K) against alpha_m rho c h / (alpha_f gamma dt) ~ 1e5 W/(m^2 K) at dt = 0.05 s).
         """
         am, af, g = self.alpha_m, self.alpha_f, self.gamma
         t_af = t + af * dt
         V1 = V.copy()
         ref = max(float(np.max(np.abs(scale * T))), 1.0)
         last = np.inf
+        lu = None
+        if cache is not None and cache.get("dt") == dt:
+            lu = cache.get("lu")
         for it in range(1, max_iter + 1):
             T1 = T + dt * ((1.0 - g) * V + g * V1)
             T_af = T + af * (T1 - T)
@@ -69,14 +83,20 @@ class FirstOrderAlpha:
                     f"thermal residual is not finite at t = {t_af:.6g} s (step {step_index})",
                     t=t_af, step=step_index, quantity="thermal residual")
             with timed("solve"):
-                M = (am * C + (af * g * dt) * J).tocsc()
-                dV = linalg.solve(M, -R)
+                fresh = lu is None
+                if fresh:
+                    lu = linalg.factorize((am * C + (af * g * dt) * J).tocsc(), check=False)
+                    if cache is not None:
+                        cache.update(dt=dt, lu=lu, factorizations=cache.get("factorizations", 0) + 1)
+                dV = lu.solve(-R)
             V1 = V1 + dV
             change = float(np.max(np.abs(scale * (g * dt) * dV)))
-            last = change
             if change <= tol * ref:
                 T1 = T + dt * ((1.0 - g) * V + g * V1)
                 return T1, V1, it
+            if cache is None or (not fresh and change > MODIFIED_NEWTON_RATE * last):
+                lu = None                      # plain Newton, or a kept factor that no longer contracts
+            last = change
         raise ConvergenceError(
             f"Newton did not converge at t = {t + dt:.6g} s (step {step_index}): last temperature "
             f"correction {last:.3e} K after {max_iter} iterations (tolerance {tol * ref:.3e} K); "

@@ -95,6 +95,7 @@ class Simulation:
         self.thermal = ThermalSystem(self.plates)
         self._scale = self.thermal.scale()
         self.krylov = None
+        self._thermal_factor = {}        # modified Newton: the kept thermal factor (integrator.FirstOrderAlpha.step)
         if case.solver.linear_solver == "krylov":      # device-resident Newton + Warp CG (thermal_krylov.py)
             from .thermal_krylov import KrylovThermalStepper
             self.krylov = KrylovThermalStepper(self.thermal, self.integrator, self.device)
@@ -179,7 +180,8 @@ class Simulation:
             with wp.ScopedDevice(self.device):
                 return self.krylov.step(T, V, t, dt, fluxes_at, **kw)
         return self.integrator.step(T, V, t, dt, self.thermal.C,
-                                    lambda T_, t_: self.thermal.residual_tangent(T_, fluxes_at(t_)), self._scale, **kw)
+                                    lambda T_, t_: self.thermal.residual_tangent(T_, fluxes_at(t_)), self._scale,
+                                    cache=self._thermal_factor, **kw)
 
     def prepare(self):
         """Consistent initial temperature rate C V0 = -F(T0, t0) (done once, before the first step)."""
@@ -290,6 +292,7 @@ class Simulation:
                 if ck_every and self.step_index % ck_every == 0:
                     if self.mech is not None:       # same iterations whether or not the run is resumed here
                         self.mech.stepper._lu = None
+                    self._thermal_factor = {}       # the kept thermal factor too
                     if checkpoint_dir is not None and k < len(grid) - 1:
                         from .checkpoint import write_checkpoint
                         write_checkpoint(self, checkpoint_dir, self._results(
