@@ -51,7 +51,7 @@ def point_operators(fe, st=None):
 class ReducedThermalPrestress:
     """H (n_nodes, N (N + 1) / 2) for one plate's basis Phi (free dofs) and membrane factor."""
 
-    def __init__(self, stiffening, body, chunk=64):
+    def __init__(self, stiffening, body, chunk=None):
         fe = stiffening.body.fe
         self.fe, self.n_modes = fe, body.nf
         Phi = np.zeros((fe.n, body.nf))
@@ -72,6 +72,8 @@ class ReducedThermalPrestress:
         c = E * fe.alpha * h / (1 - nu)
         N = body.nf
         self.pairs = [(i, j) for i in range(N) for j in range(i, N)]
+        if chunk is None:                     # mode pairs per pass: ~10 point arrays of 0.4 GB at most
+            chunk = int(max(1, min(64, 5e7 // (ne * nq))))
         H = np.zeros((len(self.pairs), fe.mesh.n_nodes))
         DxcT, DycT = Dxc.T.tocsr(), Dyc.T.tocsr()
 
