@@ -45,3 +45,22 @@ def test_thermal_constant_operators(device):
     assert np.isclose((K @ t1)[1::2].sum(), 20.0 * h * A, rtol=1e-12)
     assert np.min(np.linalg.eigvalsh(C)) > 0
     assert np.min(np.linalg.eigvalsh(K)) > -1e-9 * abs(K).max()
+
+
+def test_coupled_step_with_gathers_equals_straightforward_assembly(device, monkeypatch):
+    """The whole optimised path (fixed patterns, gathers on the device, kept patterns) against the
+    straightforward one (SciPy COO duplicate summation of the same element arrays, on the host):
+    a short full-model coupled run records the same tip deflection and temperatures.  Only the
+    summation order differs (round-off 1e-16), carried through Newton: allow 1e-10 relative."""
+    from thermoflex_warp import load_case
+    from thermoflex_warp.simulation import Simulation
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [6, 3], "solver.t_end": 0.5,
+                                                  "attitude.angular_velocity": [0.0, 0.02, 0.01]})
+    fast = Simulation(case, device=device).run(progress=False)
+    monkeypatch.setattr(FixedPattern, "matrix", lambda self, ev: self.reference_matrix(ev.numpy()))
+    monkeypatch.setattr(FixedPattern, "vector", lambda self, ev: self.reference_vector(ev.numpy()))
+    slow = Simulation(case, device=device).run(progress=False)
+    for name in ("tip_deflection", "tip_temperature_mean", "tip_temperature_difference"):
+        a, b = fast[name], slow[name]
+        assert np.max(np.abs(a)) > 0
+        assert np.max(np.abs(a - b)) <= 1e-10 * np.max(np.abs(a)), name
