@@ -153,3 +153,26 @@ def test_wide_plate_clamped_on_its_long_edge():
     u = _static(fe, AL.reference_temperature, T1)
     tip = bfs_value(fe.mesh, u, *fe.mesh.tip_point)
     assert tip == pytest.approx(-(1 + 0.3) * AL.expansion * T1 * L ** 2 / 2, rel=1e-6)
+
+
+def test_split_clamped_modes_equal_the_coupled_solve():
+    """PlateFE.clamped_modes solves the bending and membrane blocks apart (K and M do not couple
+    them: checked here too).  Reference: shift-invert Lanczos on the coupled K, M.  A 5 cm plate
+    puts in-plane modes among the lowest 30, so the merge is exercised; frequencies agree to the
+    eigensolver's round-off (1e-9) and each mode spans the same direction (|phi_a^T M phi_b| = 1)."""
+    import scipy.sparse.linalg as spla
+    fe = fe_of(2.0, 1.0, 12, 6, h=0.05)
+    K, M = fe.reduce(fe.K).tocsc(), fe.reduce(fe.M).tocsc()
+    dirs = fe.direction[fe.free]
+    b, m = np.flatnonzero(dirs == 2), np.flatnonzero(dirs != 2)
+    assert abs(K[b][:, m]).max() == 0.0 and abs(M[b][:, m]).max() == 0.0
+    k = 30
+    f, V = fe.clamped_modes(k)
+    lam, W = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM")
+    o = np.argsort(lam)
+    f_ref, W = np.sqrt(lam[o]) / (2 * np.pi), W[:, o]
+    np.testing.assert_allclose(f, f_ref, rtol=1e-9)
+    in_plane = np.abs(V[fe.free][m]).sum(axis=0) > 0
+    assert 0 < in_plane.sum() < k                      # both kinds among the lowest 30
+    overlap = np.abs(np.einsum("ia,ia->a", V[fe.free], M @ W))
+    np.testing.assert_allclose(overlap, 1.0, atol=1e-6)

@@ -122,8 +122,14 @@ class PlateFE:
         return self._N
 
     def clamped_modes(self, count=6):
-        """Natural frequencies [Hz] and mode shapes (full numbering) of the plate clamped at its root."""
-        import scipy.sparse.linalg as spla
+        """Natural frequencies [Hz] and mode shapes (full numbering, M-orthonormal) of the plate clamped
+        at its root, the ``count`` lowest.
+
+        K and M have no bending-membrane coupling (flat isotropic plate; the mass keeps only pairs
+        of one direction), so the eigenproblem splits exactly: the bending block (w, w_x, w_y, w_xy)
+        and the membrane block (u, v) are solved apart -- the bending factor is about half the cost
+        of the coupled one -- and their lowest modes merged.  Membrane modes are computed only as
+        far as they can fall among the lowest ``count``."""
         K, M = self.reduce(self.K).tocsc(), self.reduce(self.M).tocsc()
         k = min(count, K.shape[0] - 2)
         if K.shape[0] <= 400:
@@ -131,12 +137,34 @@ class PlateFE:
             lam, vec = eigh(K.toarray(), M.toarray())
             lam, vec = lam[:k], vec[:, :k]
         else:
-            from . import linalg
-            lu = linalg.factorize(K)
-            OPinv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
-            lam, vec = spla.eigsh(K, k=k, M=M, sigma=0.0, which="LM", OPinv=OPinv)
-            o = np.argsort(lam)
-            lam, vec = lam[o], vec[:, o]
+            dirs = self.direction[self.free]
+            b, m = np.flatnonzero(dirs == 2), np.flatnonzero(dirs != 2)
+            if K[b][:, m].count_nonzero() or M[b][:, m].count_nonzero():
+                lam, vec = _lowest_modes(K, M, k)           # coupled (not reached for these elements)
+            else:
+                lam_b, vec_b = _lowest_modes(K[b][:, b], M[b][:, b], min(k, b.size - 2))
+                j = min(k, 6, m.size - 2)
+                lam_m, vec_m = _lowest_modes(K[m][:, m], M[m][:, m], j)
+                if j < min(k, m.size - 2) and lam_m[-1] < lam_b[-1]:   # more membrane modes may count
+                    lam_m, vec_m = _lowest_modes(K[m][:, m], M[m][:, m], min(k, m.size - 2))
+                lam = np.concatenate([lam_b, lam_m])
+                vec = np.zeros((K.shape[0], lam.size))
+                vec[b, :lam_b.size] = vec_b
+                vec[m, lam_b.size:] = vec_m
+                o = np.argsort(lam, kind="stable")[:k]
+                lam, vec = lam[o], vec[:, o]
         full = np.zeros((self.n, k))
         full[self.free] = vec
         return np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi), full
+
+
+def _lowest_modes(K, M, k):
+    """k lowest eigenpairs of K v = lam M v (SPD K, M) by shift-invert Lanczos about 0."""
+    import scipy.sparse.linalg as spla
+    from . import linalg
+    K = K.tocsc()
+    lu = linalg.factorize(K)
+    OPinv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+    lam, vec = spla.eigsh(K, k=k, M=M.tocsc(), sigma=0.0, which="LM", OPinv=OPinv)
+    o = np.argsort(lam)
+    return lam[o], vec[:, o]
