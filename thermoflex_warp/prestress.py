@@ -63,10 +63,14 @@ class ReducedThermalPrestress:
         w = np.tile(wq * fe.mesh.a * fe.mesh.b, ne)                           # point weights [m^2]
         w_ref = np.tile(wq, ne)
         direction = np.tile(np.arange(6), fe.mesh.n_nodes)
-        bend = (direction < 4).astype(float)
-        Gx, Gy = Dx @ (bend[:, None] * Phi), Dy @ (bend[:, None] * Phi)      # mode slopes at the points
-        u_dofs, v_dofs = (direction == 4)[:, None], (direction == 5)[:, None]
+        bend = np.flatnonzero(direction < 4)
+        Gx, Gy = Dx[:, bend] @ Phi[bend], Dy[:, bend] @ Phi[bend]              # mode slopes at the points
         mem_full = fe.free[stiffening.mem]                                     # free membrane dofs, full numbering
+        is_u = direction[mem_full] == 4                                        # u or v, in the factor's order
+        mu, mv = mem_full[is_u], mem_full[~is_u]
+        Dxu, Dyv = Dx[:, mu], Dy[:, mv]                                        # div z = z_u,x + z_v,y at the points
+        DxcuT, DycuT = Dxc[:, mu].T.tocsr(), Dyc[:, mu].T.tocsr()
+        DxcvT, DycvT = Dxc[:, mv].T.tocsr(), Dyc[:, mv].T.tocsr()
         E, nu, h = fe.E, fe.nu, fe.h
         A11, A12, A33 = E * h / (1 - nu ** 2), E * h * nu / (1 - nu ** 2), E * h / (2 * (1 + nu))
         c = E * fe.alpha * h / (1 - nu)
@@ -75,7 +79,8 @@ class ReducedThermalPrestress:
         if chunk is None:                     # mode pairs per pass: ~10 point arrays of 0.4 GB at most
             chunk = int(max(1, min(64, 5e7 // (ne * nq))))
         H = np.zeros((len(self.pairs), fe.mesh.n_nodes))
-        DxcT, DycT = Dxc.T.tocsr(), Dyc.T.tocsr()
+        IT = I.T.tocsr()
+        wc, wr = w[:, None], w_ref[:, None]
 
         def element_sum(x):                                                   # (ne nq, k) -> (ne, k)
             return x.reshape(ne, nq, -1).sum(axis=1)
@@ -83,17 +88,18 @@ class ReducedThermalPrestress:
         for lo in range(0, len(self.pairs), chunk):
             pr = np.array(self.pairs[lo:lo + chunk])
             a, b = pr[:, 0], pr[:, 1]
-            wc = w[:, None]
-            Sxx = element_sum(wc * Gx[:, a] * Gx[:, b])
-            Syy = element_sum(wc * Gy[:, a] * Gy[:, b])
-            Sxy = element_sum(wc * (Gx[:, a] * Gy[:, b] + Gy[:, a] * Gx[:, b]))
+            gxa, gxb, gya, gyb = Gx[:, a], Gx[:, b], Gy[:, a], Gy[:, b]
+            Sxx = element_sum(wc * gxa * gxb)
+            Syy = element_sum(wc * gya * gyb)
+            Sxy = element_sum(wc * (gxa * gyb + gya * gxb))
             sx, sy, sxy = A11 * Sxx + A12 * Syy, A12 * Sxx + A11 * Syy, A33 * Sxy
-            g = np.where(u_dofs, DxcT @ sx + DycT @ sxy, 0.0) + np.where(v_dofs, DycT @ sy + DxcT @ sxy, 0.0)
-            z = np.zeros((fe.n, len(pr)))
-            z[mem_full] = stiffening.lu.solve(np.ascontiguousarray(g[mem_full]))
-            div = Dx @ np.where(u_dofs, z, 0.0) + Dy @ np.where(v_dofs, z, 0.0)
+            g = np.empty((mem_full.size, len(pr)))
+            g[is_u] = DxcuT @ sx + DycuT @ sxy
+            g[~is_u] = DycvT @ sy + DxcvT @ sxy
+            z = stiffening.lu.solve(g)
+            div = Dxu @ z[is_u] + Dyv @ z[~is_u]
             trace = np.repeat(Sxx + Syy, nq, axis=0)
-            H[lo:lo + len(pr)] = (I.T @ (c * (wc * div - w_ref[:, None] * trace))).T
+            H[lo:lo + len(pr)] = (IT @ (c * (wc * div - wr * trace))).T
         self.H = H                                                              # (pairs, n_nodes)
         self.T_ref = float(fe.props.T_ref)
         dev = fe.device
