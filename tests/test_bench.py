@@ -24,6 +24,7 @@ def test_bench_quick_json(capsys):
         assert d["bending"] < 1e-9 and d["bfs_mass"] < 1e-8
         assert r["step_s"] > r["solve_s"] > 0 and r["step_s_reduced"] > 0
         assert r["thermal_step_direct_s"] > 0 and r["thermal_step_krylov_s"] > 0
+        assert r["flux_batch_s"] > 0 and r["flux_batch_gbps"] > 0
         assert r["setup_s"] > 0 and r["setup_s_reduced"] > 0 and r["modes"] == 20
 
 

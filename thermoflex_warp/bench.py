@@ -227,6 +227,12 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
                 nq = mesh.quadrature[0].shape[0]
                 nbytes = mesh.n_elements * (4 * 4 + nq * 6 * 8) + mesh.n_nodes * 4 * 8
                 row["flux_gbps"] = nbytes / row["flux_s"] / 1e9
+                # 20 launches back to back, one synchronisation: the launch latency overlaps the
+                # kernels, so this is closer to the kernel body's own time on CUDA (same on the CPU)
+                batch = 20
+                row["flux_batch_s"] = _median_time(
+                    lambda: [heat.element_fluxes(prm, slopes) for _ in range(batch)], device, 5) / batch
+                row["flux_batch_gbps"] = nbytes / row["flux_batch_s"] / 1e9
                 row["copy_gbps"] = copy
             if "thermal" in parts and row["dofs"] <= step_limit:
                 for ls in ("direct", "krylov"):
