@@ -197,7 +197,7 @@ class Structure:
             if thermal_T is not None:
                 Kg = Kg + st.thermal(thermal_T[i])
             blocks.append(Kg)
-        return sp.block_diag(blocks, format="csr")
+        return _block_diag(blocks)
 
     def elastic_forces(self, w, q, qd, Bs, Kg=None, f_ext=None):
         """f_ext - f_cf - f_cor - D q' - (K + Kg) q (free dofs)."""
@@ -223,7 +223,7 @@ class Structure:
         return QR, Qw
 
     def coriolis_matrix(self, w):
-        return sp.block_diag([b.coriolis_matrix(w) for b in self.bodies], format="csr")
+        return _block_diag([b.coriolis_matrix(w) for b in self.bodies])
 
     def centrifugal_stiffness(self, w):
         """d f_cf / d q = sum_ij W_ij S_ij (the centrifugal softening of the conventional model)."""
@@ -232,7 +232,7 @@ class Structure:
             wP = b.C.T @ w
             W = np.outer(wP, wP) - (wP @ wP) * np.eye(3)
             blocks.append(b.S_stack.combine(W.ravel()))
-        return sp.block_diag(blocks, format="csr")
+        return _block_diag(blocks)
 
     def thermal_state(self, T_plates):
         """(elastic load vector, thermal-prestress Kg or None) of the plates' (T0, T1) fields, with one
@@ -250,7 +250,7 @@ class Structure:
                 loads.append(b.project(f_free))
             if self.stiffening:
                 kgs.append(self.stiff[i].thermal_fast(T) if reduced else self.stiff[i].thermal_from_load(f_free))
-        Kg = sp.block_diag(kgs, format="csr") if self.stiffening else None
+        Kg = _block_diag(kgs) if self.stiffening else None
         return np.concatenate(loads), Kg
 
     def thermal_loads(self, T_plates):
@@ -281,6 +281,14 @@ class Structure:
         for b, qp in zip(self.bodies, self.split(q)):
             out.append(b.nodal(qp)[:, :4].copy())
         return out
+
+
+def _block_diag(blocks):
+    """Block-diagonal CSR of per-plate matrices built fresh each call; one plate: the block itself
+    (SciPy's block_diag would rebuild it through COO, ~0.1 s a call at 5e4 dofs)."""
+    if len(blocks) == 1:
+        return sp.csr_matrix(blocks[0])
+    return sp.block_diag(blocks, format="csr")
 
 
 def hermite_np(s, a, i, d):
