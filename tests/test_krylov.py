@@ -90,3 +90,22 @@ def test_modified_newton_keeps_the_factor_and_the_solution(device):
         ref = np.max(np.abs(sim._scale * Tp))
         assert np.max(np.abs(sim._scale * (Tp - Tm))) <= 10 * TOL * ref
     assert cache["factorizations"] == 1
+
+
+def test_krylov_two_plates_match_direct(device):
+    """Two plates (a wing on each side, different lengths and meshes): the device system is one
+    block-diagonal pattern with per-plate views; a short coupled run with 6 modes per plate
+    (device thermal loads, slopes and prestress) records what the direct run records."""
+    from thermoflex_warp.config import Case
+    d = load_case("leo-solar-array").override({"plate.0.mesh": [6, 3], "solver.t_end": 0.5,
+                                               "solver.tolerance": TOL, "structure.modes": 6,
+                                               "attitude.angular_velocity": [0.0, 0.02, 0.01]}).to_dict()
+    d["plate"].append(dict(d["plate"][0], root=[-0.6, 0.0, 0.0], span_axis=[-1.0, 0.0, 0.0], length=1.5,
+                           mesh=[5, 3]))
+    two = Case.from_dict(d)
+    r = {ls: Simulation(two.override({"solver.linear_solver": ls}), device=device).run(progress=False)
+         for ls in ("direct", "krylov")}
+    for name, floor in (("tip_deflection", 1e-9), ("tip_temperature_mean", 1.0)):
+        a, b = r["direct"][name], r["krylov"][name]
+        assert a.shape[1] == 2
+        assert np.max(np.abs(a - b)) <= 1e-7 * max(np.max(np.abs(a)), floor), name
