@@ -40,3 +40,21 @@ def factorize(A, check=True):
 def solve(A, b):
     """x = A^-1 b by :func:`factorize` (no residual check: b itself is solved)."""
     return factorize(A, check=False).solve(np.asarray(b, dtype=float))
+
+
+def solve_split(A, b, groups):
+    """x = A^-1 b for an A that does not couple the index groups (e.g. a flat plate's bending and
+    membrane dofs): each diagonal block is factorised on its own (about half the cost of the
+    whole for two groups of a 2-D mesh).  Falls back to :func:`solve` if a coupling block is
+    not exactly zero."""
+    A = A.tocsr()
+    groups = [np.asarray(g) for g in groups if len(g)]
+    for i, gi in enumerate(groups):
+        rest = np.concatenate([g for j, g in enumerate(groups) if j != i]) if len(groups) > 1 else gi[:0]
+        if rest.size and A[gi][:, rest].count_nonzero():
+            return solve(A, b)
+    x = np.zeros(A.shape[0])
+    b = np.asarray(b, dtype=float)
+    for g in groups:
+        x[g] = solve(A[g][:, g], b[g])
+    return x
