@@ -6,7 +6,8 @@ Reports, per mesh: elements, plate nodes, thermal dofs; the heating kernel's tim
 achieved bandwidth (the bytes it must move: connectivity and slope field read, six fluxes
 per quadrature point written) next to the device's measured copy bandwidth (wp.copy, read
 + write) in the same run; the radiation kernel and the gather assembly of its tangent.
-The full `thermoflex bench` (issue 5) will supersede this script.
+`thermoflex bench` (thermoflex_warp/bench.py) is the performance table; this script keeps the
+split of the thermal path into its kernels (radiation, gather) for kernel work.
 """
 import argparse
 import json
