@@ -164,6 +164,45 @@ def geometric_kernel(
 
 
 @wp.kernel
+def geometric_unit_kernel(qp: wp.array2d(dtype=wp.float64), qw: wp.array(dtype=wp.float64), p: PlateProps,
+                          G: wp.array3d(dtype=wp.float64)):
+    """The three unit geometric stiffness matrices of the (uniform) element, thread c:
+    G[c] = int dpsi_a dpsi_b for N = (1, 0, 0), (0, 1, 0), (0, 0, 1) (bending dofs only)."""
+    c = wp.tid()
+    area = p.a * p.b
+    for i in range(24):
+        for j in range(24):
+            G[c, i, j] = wp.float64(0.0)
+    for q in range(qp.shape[0]):
+        w = qw[q] * area
+        v, dx, dy, dxx, dyy, dxy = psi_all(qp[q, 0], qp[q, 1], p.a, p.b)
+        for i in range(24):
+            if is_bending(i):
+                for j in range(24):
+                    if is_bending(j):
+                        g = dx[i] * dx[j]
+                        if c == 1:
+                            g = dy[i] * dy[j]
+                        elif c == 2:
+                            g = dx[i] * dy[j] + dy[i] * dx[j]
+                        G[c, i, j] = G[c, i, j] + w * g
+
+
+@wp.kernel
+def geometric_constant_kernel(N: wp.array3d(dtype=wp.float64), G: wp.array3d(dtype=wp.float64),
+                              Kg: wp.array3d(dtype=wp.float64)):
+    """Kg of element e for resultants constant over it (N[e, 0, :], e.g. the centre values of
+    membrane_resultants_kernel): Nx G0 + Ny G1 + Nxy G2, no shape functions re-evaluated."""
+    e = wp.tid()
+    nx = N[e, 0, 0]
+    ny = N[e, 0, 1]
+    nxy = N[e, 0, 2]
+    for i in range(24):
+        for j in range(24):
+            Kg[e, i, j] = nx * G[0, i, j] + ny * G[1, i, j] + nxy * G[2, i, j]
+
+
+@wp.kernel
 def thermal_load_kernel(
     conn: wp.array2d(dtype=wp.int32),
     T: wp.array(dtype=wp.float64),
@@ -249,6 +288,16 @@ def launch_constant(qp, qw, origin, props, K, Ms, moments, device):
 
 def launch_geometric(qp, qw, N, props, Kg, device):
     wp.launch(geometric_kernel, dim=Kg.shape[0], inputs=[qp, qw, N, props, Kg], device=device)
+
+
+def geometric_units(qp, qw, props, device):
+    G = wp.zeros((3, 24, 24), dtype=wp.float64, device=device)
+    wp.launch(geometric_unit_kernel, dim=3, inputs=[qp, qw, props, G], device=device)
+    return G
+
+
+def launch_geometric_constant(N, G, Kg, device):
+    wp.launch(geometric_constant_kernel, dim=Kg.shape[0], inputs=[N, G, Kg], device=device)
 
 
 def launch_thermal_load(conn, T, qp, qw, props, f, NT, device):

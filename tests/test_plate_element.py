@@ -176,3 +176,15 @@ def test_split_clamped_modes_equal_the_coupled_solve():
     assert 0 < in_plane.sum() < k                      # both kinds among the lowest 30
     overlap = np.abs(np.einsum("ia,ia->a", V[fe.free], M @ W))
     np.testing.assert_allclose(overlap, 1.0, atol=1e-6)
+
+
+def test_element_constant_geometric_stiffness_equals_the_point_kernel(device):
+    """Kg from the three unit element matrices (N constant per element) equals the point-by-point
+    kernel for element-wise constant resultants (the same 4 x 4 Gauss sums, reordered: round-off)."""
+    fe = fe_of(2.0, 1.0, 5, 3, device=device)
+    rng = np.random.default_rng(7)
+    Ne = rng.normal(0.0, 1e3, (fe.mesh.n_elements, 1, 3))
+    N = np.repeat(Ne, fe.nq, axis=1)
+    A = fe.geometric_stiffness(N).toarray()
+    B = fe.geometric_stiffness(N, element_constant=True).toarray()
+    assert np.abs(A).max() > 0 and np.abs(A - B).max() <= 1e-12 * np.abs(A).max()

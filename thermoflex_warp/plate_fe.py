@@ -69,6 +69,7 @@ class PlateFE:
             fixed[m.root_nodes[m.ny // 2], 5] = True
         self.free = np.flatnonzero(~fixed.ravel())
         self._Kg = wp.zeros((ne, 24, 24), dtype=wp.float64, device=device)
+        self._G = None                     # unit geometric stiffness of the element (geometric_units)
         self._fT = wp.zeros((ne, 24), dtype=wp.float64, device=device)
         self.NT = wp.zeros((ne, self.nq), dtype=wp.float64, device=device)
         self._N = wp.zeros((ne, self.nq, 3), dtype=wp.float64, device=device)
@@ -94,11 +95,18 @@ class PlateFE:
         """Restrict a full-dof matrix to the free dofs."""
         return A[self.free][:, self.free]
 
-    def geometric_stiffness(self, N) -> sp.csr_matrix:
-        """Kg for stress resultants N (device or host array (ne, nq, 3) [N/m])."""
+    def geometric_stiffness(self, N, element_constant=False) -> sp.csr_matrix:
+        """Kg for stress resultants N (device or host array (ne, nq, 3) [N/m]).  With
+        ``element_constant`` (N the same at every point of an element, as membrane_resultants gives)
+        each element is Nx G0 + Ny G1 + Nxy G2 from the three unit matrices, integrated once."""
         if not isinstance(N, wp.array):
             N = wp.array(np.ascontiguousarray(N, dtype=np.float64), dtype=wp.float64, device=self.device)
-        kp.launch_geometric(self.qp, self.qw, N, self.props, self._Kg, self.device)
+        if element_constant:
+            if self._G is None:
+                self._G = kp.geometric_units(self.qp, self.qw, self.props, self.device)
+            kp.launch_geometric_constant(N, self._G, self._Kg, self.device)
+        else:
+            kp.launch_geometric(self.qp, self.qw, N, self.props, self._Kg, self.device)
         return self.pattern.matrix(self._Kg)
 
     def thermal_load(self, T: np.ndarray) -> np.ndarray:

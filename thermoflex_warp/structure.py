@@ -66,8 +66,8 @@ class PlateStiffening:
         um = self.lu.solve(Fm)
         U = np.zeros(fe.n)
         U[fe.free[self.mem]] = um
-        N = fe.membrane_resultants(U, thermal=thermal)
-        return fe.reduce(fe.geometric_stiffness(N)).tocsr()
+        N = fe.membrane_resultants(U, thermal=thermal)        # element-centre values, constant per element
+        return fe.reduce(fe.geometric_stiffness(N, element_constant=True)).tocsr()
 
     def coefficients(self, a_P, wd_P, w_P):
         W = np.outer(w_P, w_P) - (w_P @ w_P) * np.eye(3)
