@@ -83,10 +83,11 @@ def test_modified_newton_keeps_the_factor_and_the_solution(device):
     res = lambda T, t: sim.thermal.residual_tangent(T, fl(t))
     cache = {}
     Tp, Vp, Tm, Vm = sim.T, sim.V, sim.T, sim.V
+    grid = 25.0 + 0.05 * np.arange(7)            # through the penumbra: the fluxes change each step
     for k in range(6):
-        t = 25.0 + 0.05 * k                       # through the penumbra: the fluxes change each step
-        Tp, Vp, _ = sim.integrator.step(Tp, Vp, t, 0.05, sim.thermal.C, res, sim._scale, tol=TOL)
-        Tm, Vm, _ = sim.integrator.step(Tm, Vm, t, 0.05, sim.thermal.C, res, sim._scale, tol=TOL, cache=cache)
+        t, dt = grid[k], grid[k + 1] - grid[k]   # step sizes that differ in their last bits, as in a run
+        Tp, Vp, _ = sim.integrator.step(Tp, Vp, t, dt, sim.thermal.C, res, sim._scale, tol=TOL)
+        Tm, Vm, _ = sim.integrator.step(Tm, Vm, t, dt, sim.thermal.C, res, sim._scale, tol=TOL, cache=cache)
         ref = np.max(np.abs(sim._scale * Tp))
         assert np.max(np.abs(sim._scale * (Tp - Tm))) <= 10 * TOL * ref
     assert cache["factorizations"] == 1
@@ -109,3 +110,33 @@ def test_krylov_two_plates_match_direct(device):
         a, b = r["direct"][name], r["krylov"][name]
         assert a.shape[1] == 2
         assert np.max(np.abs(a - b)) <= 1e-7 * max(np.max(np.abs(a)), floor), name
+
+
+def test_modified_newton_retries_with_a_fresh_factor():
+    """A kept factor that cannot converge within max_iter (here one of a 1000x too stiff matrix) is
+    dropped and the step retried with a fresh factor: the result is plain Newton's."""
+    from thermoflex_warp import linalg
+    sim = _thermal_sim("cpu")
+    fl = sim._fluxes_factory()
+    res = lambda T, t: sim.thermal.residual_tangent(T, fl(t))
+    cache = {"dt": 0.05, "lu": linalg.factorize(1e3 * sim.thermal.C)}
+    Tp, _, itp = sim.integrator.step(sim.T, sim.V, 25.0, 0.05, sim.thermal.C, res, sim._scale, tol=TOL)
+    # max_iter = plain Newton's count: the stale factor cannot make it, only the retry can
+    Tm, _, itm = sim.integrator.step(sim.T, sim.V, 25.0, 0.05, sim.thermal.C, res, sim._scale, tol=TOL,
+                                     max_iter=itp, cache=cache)
+    assert itm == itp
+    assert np.max(np.abs(sim._scale * (Tp - Tm))) <= 10 * TOL * np.max(np.abs(sim._scale * Tp))
+    assert cache["factorizations"] == 1
+
+
+def test_krylov_results_are_read_only():
+    """The Krylov step keeps its result on the device and recognises it by identity, so the host
+    copies it returns are read-only: an in-place edit fails loudly instead of being ignored."""
+    sim = _thermal_sim("cpu")
+    kr = KrylovThermalStepper(sim.thermal, sim.integrator, sim.device)
+    T1, V1, _ = kr.step(sim.T, sim.V, 25.0, 0.05, sim._fluxes_factory(), tol=TOL)
+    with pytest.raises(ValueError):
+        T1[0] += 1.0
+    T2, _, _ = kr.step(T1 + 1.0, V1, 25.05, 0.05, sim._fluxes_factory(), tol=TOL)   # a new array is uploaded
+    T3, _, _ = kr.step(T1, V1, 25.05, 0.05, sim._fluxes_factory(), tol=TOL)
+    assert np.max(np.abs((T2 - T3)[0::2])) > 0.5

@@ -22,7 +22,7 @@ import scipy.sparse as sp
 from . import linalg
 from .attitude import matrix_to_rotvec, rotvec_to_matrix
 from .flexbody import skew
-from .integrator import ConvergenceError
+from .integrator import ConvergenceError, same_step
 from .timing import timed
 
 
@@ -162,7 +162,7 @@ class StructuralStepper:
         tangent fails to converge.  The converged solution is the same either way.
         """
         for attempt in range(2):
-            stale = self._lu is not None and self._lu_h == h and attempt == 0
+            stale = self._lu is not None and same_step(self._lu_h, h) and attempt == 0
             try:
                 out, it = self._newton(s, h, step_index, reuse=stale)
             except ConvergenceError:

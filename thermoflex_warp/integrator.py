@@ -32,6 +32,12 @@ class ConvergenceError(RuntimeError):
 MODIFIED_NEWTON_RATE = 0.1
 
 
+def same_step(h_kept, h) -> bool:
+    """A kept factor serves steps of the same size: equal to 1e-9 relative (the step grid's sizes
+    differ from one step to the next in their last bits)."""
+    return h_kept is not None and abs(h_kept - h) <= 1e-9 * abs(h)
+
+
 @dataclass(frozen=True)
 class FirstOrderAlpha:
     rho_inf: float = 0.6
@@ -59,20 +65,29 @@ class FirstOrderAlpha:
         (T_{n+1}, V_{n+1}, iterations).
 
         ``cache`` (a dict kept by the caller) turns on modified Newton: the factor of the Newton
-        matrix is kept across iterations and steps of the same dt and refreshed only when an
-        iteration contracts the correction by less than ``MODIFIED_NEWTON_RATE``.  The residual is
+        matrix is kept across iterations and steps of the same dt (:func:`same_step`) and refreshed
+        when an iteration contracts the correction by less than ``MODIFIED_NEWTON_RATE``; a step
+        that fails with a kept factor is retried once with a fresh one, as plain Newton would run.  The residual is
         always exact, so the converged step is the same to the tolerance; only the rate changes, and
         it stays fast because the radiation tangent is a small part of the matrix (4 eps sigma T^3
         ~ 5 W/(m^2 K) against alpha_m rho c h / (alpha_f gamma dt) ~ 1e5 W/(m^2 K) at dt = 0.05 s).
         """
+        kept = None
+        if cache is not None and cache.get("lu") is not None and same_step(cache.get("dt"), dt):
+            kept = cache["lu"]
+        if kept is not None:
+            try:
+                return self._newton(T, V, t, dt, C, residual, scale, tol, max_iter, step_index, cache, kept)
+            except ConvergenceError:
+                cache.pop("lu", None)          # as plain Newton would start: retry with a fresh factor
+        return self._newton(T, V, t, dt, C, residual, scale, tol, max_iter, step_index, cache, None)
+
+    def _newton(self, T, V, t, dt, C, residual, scale, tol, max_iter, step_index, cache, lu):
         am, af, g = self.alpha_m, self.alpha_f, self.gamma
         t_af = t + af * dt
         V1 = V.copy()
         ref = max(float(np.max(np.abs(scale * T))), 1.0)
         last = np.inf
-        lu = None
-        if cache is not None and cache.get("dt") == dt:
-            lu = cache.get("lu")
         for it in range(1, max_iter + 1):
             T1 = T + dt * ((1.0 - g) * V + g * V1)
             T_af = T + af * (T1 - T)
@@ -94,7 +109,7 @@ class FirstOrderAlpha:
             if change <= tol * ref:
                 T1 = T + dt * ((1.0 - g) * V + g * V1)
                 return T1, V1, it
-            if cache is None or (not fresh and change > MODIFIED_NEWTON_RATE * last):
+            if cache is None or (not fresh and not change <= MODIFIED_NEWTON_RATE * last):
                 lu = None                      # plain Newton, or a kept factor that no longer contracts
             last = change
         raise ConvergenceError(

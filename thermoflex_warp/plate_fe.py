@@ -153,7 +153,7 @@ class PlateFE:
                 lam_b, vec_b = _lowest_modes(K[b][:, b], M[b][:, b], min(k, b.size - 2))
                 j = min(k, 6, m.size - 2)
                 lam_m, vec_m = _lowest_modes(K[m][:, m], M[m][:, m], j)
-                if j < min(k, m.size - 2) and lam_m[-1] < lam_b[-1]:   # more membrane modes may count
+                if j < min(k, m.size - 2) and (lam_m[-1] < lam_b[-1] or lam_b.size + j < k):   # more may count
                     lam_m, vec_m = _lowest_modes(K[m][:, m], M[m][:, m], min(k, m.size - 2))
                 lam = np.concatenate([lam_b, lam_m])
                 vec = np.zeros((K.shape[0], lam.size))

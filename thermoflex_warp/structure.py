@@ -95,8 +95,7 @@ class ReducedStiffening:
         self.unit = PatternStack([sp.csr_matrix(P.T @ (full.unit.combine(np.eye(len(full.unit))[k]) @ P))
                                   for k in range(len(full.unit))])
         self.coefficients = full.coefficients
-        from .prestress import ReducedThermalPrestress
-        self.prestress = ReducedThermalPrestress(full, body)     # exact, linear in T0: one product a step
+        self._prestress = None
 
     def inertial(self, a_P, wd_P, w_P):
         return self.unit.combine(self.coefficients(a_P, wd_P, w_P))
@@ -104,6 +103,15 @@ class ReducedStiffening:
     def thermal(self, T):
         P = self.body.Phi
         return sp.csr_matrix(P.T @ (self.full.thermal(T) @ P))
+
+    @property
+    def prestress(self):
+        """The thermal-prestress operator (prestress.py): exact, linear in T0, one product a step;
+        built on first use (runs without thermal loads never pay for it)."""
+        if self._prestress is None:
+            from .prestress import ReducedThermalPrestress
+            self._prestress = ReducedThermalPrestress(self.full, self.body)
+        return self._prestress
 
     def thermal_fast(self, T):
         """The same matrix as :meth:`thermal`, from the precomputed operator (T host or device)."""

@@ -99,7 +99,8 @@ class KrylovThermalStepper:
     def _load(self, T, V):
         """Put the host start state (T_n, V_n) on the device, unless it is already there: a repeated
         pass of the same step (same host arrays), or the previous step's result (copied device to
-        device).  The simulation replaces its state arrays, never edits them in place."""
+        device).  The simulation replaces its state arrays, never edits them in place; the
+        returned results are read-only so that nobody else can either."""
         for host, dest, result, key in ((T, self.T_n, self.T_res, 0), (V, self.V_n, self.V_res, 1)):
             if host is self._src[key]:
                 continue
@@ -169,7 +170,11 @@ class KrylovThermalStepper:
                 wp.copy(self.V_res, self.V1)
                 self.last_cg_iterations = cg_total
                 T1h, V1h = self.T_res.numpy().copy(), self.V_res.numpy().copy()
-                self._res = [T1h, V1h]            # a next step from this result finds it on the device
+                # a next step from this result finds it on the device (matched by identity), so the
+                # arrays are read-only: an edit must make a new array (sim.T = sim.T + dT), which is
+                # then uploaded, instead of being silently ignored
+                T1h.flags.writeable = V1h.flags.writeable = False
+                self._res = [T1h, V1h]
                 return T1h, V1h, it
         raise ConvergenceError(
             f"Newton did not converge at t = {t + dt:.6g} s (step {step_index}): last temperature "
