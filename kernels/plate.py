@@ -164,31 +164,6 @@ def geometric_kernel(
 
 
 @wp.kernel
-def geometric_unit_kernel(qp: wp.array2d(dtype=wp.float64), qw: wp.array(dtype=wp.float64), p: PlateProps,
-                          G: wp.array3d(dtype=wp.float64)):
-    """The three unit geometric stiffness matrices of the (uniform) element, thread c:
-    G[c] = int dpsi_a dpsi_b for N = (1, 0, 0), (0, 1, 0), (0, 0, 1) (bending dofs only)."""
-    c = wp.tid()
-    area = p.a * p.b
-    for i in range(24):
-        for j in range(24):
-            G[c, i, j] = wp.float64(0.0)
-    for q in range(qp.shape[0]):
-        w = qw[q] * area
-        v, dx, dy, dxx, dyy, dxy = psi_all(qp[q, 0], qp[q, 1], p.a, p.b)
-        for i in range(24):
-            if is_bending(i):
-                for j in range(24):
-                    if is_bending(j):
-                        g = dx[i] * dx[j]
-                        if c == 1:
-                            g = dy[i] * dy[j]
-                        elif c == 2:
-                            g = dx[i] * dy[j] + dy[i] * dx[j]
-                        G[c, i, j] = G[c, i, j] + w * g
-
-
-@wp.kernel
 def geometric_constant_kernel(N: wp.array3d(dtype=wp.float64), G: wp.array3d(dtype=wp.float64),
                               Kg: wp.array3d(dtype=wp.float64)):
     """Kg of element e for resultants constant over it (N[e, 0, :], e.g. the centre values of
@@ -291,8 +266,14 @@ def launch_geometric(qp, qw, N, props, Kg, device):
 
 
 def geometric_units(qp, qw, props, device):
+    """The element's Kg for N = (1, 0, 0), (0, 1, 0), (0, 0, 1): the point kernel on three 'elements'
+    (it does not depend on where an element sits on the uniform mesh)."""
+    import numpy as np
+    N = np.zeros((3, qp.shape[0], 3))
+    for c in range(3):
+        N[c, :, c] = 1.0
     G = wp.zeros((3, 24, 24), dtype=wp.float64, device=device)
-    wp.launch(geometric_unit_kernel, dim=3, inputs=[qp, qw, props, G], device=device)
+    launch_geometric(qp, qw, wp.array(N, dtype=wp.float64, device=device), props, G, device)
     return G
 
 
