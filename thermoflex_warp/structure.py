@@ -251,8 +251,8 @@ class Structure:
         for i, (b, T) in enumerate(zip(self.bodies, T_plates)):
             if isinstance(T, wp.array):             # device temperatures (krylov): the load stays there
                 f_dev = b.fe.thermal_load_device(T)
-                loads.append(b.project_device(f_dev) if reduced else f_dev.numpy()[b.fe.free])
-                f_free = loads[-1]
+                f_free = None if reduced else f_dev.numpy()[b.fe.free]
+                loads.append(b.project_device(f_dev) if reduced else f_free)
             else:
                 f_free = b.fe.thermal_load(T)[b.fe.free]
                 loads.append(b.project(f_free))
