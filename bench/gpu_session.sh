@@ -18,6 +18,6 @@ case $what in
   bench)
     tag=$1; shift
     mkdir -p /tmp/b && cd /tmp/b
-    python3 -m thermoflex_warp bench --device cuda:0 --json "$@" > ${OUT:-/tmp}/bench-$tag.json
+    python3 -m thermoflex_warp bench --device cuda:0 --output ${OUT:-/tmp}/bench-$tag.json "$@" > /dev/null
     python3 -c "import json,sys; from thermoflex_warp.bench import print_table; print_table(json.load(open(sys.argv[1])))" ${OUT:-/tmp}/bench-$tag.json ;;
 esac

@@ -28,10 +28,13 @@ def test_bench_quick_json(capsys):
         assert r["setup_s"] > 0 and r["setup_s_reduced"] > 0 and r["modes"] == 20
 
 
-def test_bench_parts_and_bad_input(capsys):
-    """--parts limits the measurements (the others stay None); unknown parts exit 2 naming the flag."""
-    assert main(["bench", "--sizes", "8x4", "--parts", "flux", "--json"]) == 0
+def test_bench_parts_and_bad_input(capsys, tmp_path):
+    """--parts limits the measurements (the others stay None); --output keeps the rows in a file
+    (rewritten after each mesh); unknown parts exit 2 naming the flag."""
+    out = tmp_path / "rows.json"
+    assert main(["bench", "--sizes", "8x4", "--parts", "flux", "--json", "--output", str(out)]) == 0
     (r,) = json.loads(capsys.readouterr().out)
+    assert json.loads(out.read_text()) == [r]
     assert r["flux_s"] > 0 and r["assemble_s"] is None and r["step_s"] is None
     assert main(["bench", "--sizes", "8x4", "--parts", "flux,gpu"]) == 2
     assert "--parts" in capsys.readouterr().err

@@ -176,10 +176,12 @@ def fit_exponent(rows, key, lo=1e4, hi=1.1e6):
 
 
 def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=None, steps=5, modes=20,
-          parts=PARTS, full_limit=None):
+          parts=PARTS, full_limit=None, output=None):
     """The table's rows (one per mesh).  ``parts`` picks the measurements (PARTS); the full-model
     coupled step runs up to ``full_limit`` structural dofs, the reduced one (``modes`` per plate) and
-    the thermal steps up to ``step_limit``; scikit-fem up to ``skfem_limit``."""
+    the thermal steps up to ``step_limit``; scikit-fem up to ``skfem_limit``.  With ``output`` (a
+    path) the rows so far are written there as JSON after each mesh (atomically), so a run that is
+    killed keeps what it measured."""
     device = resolve_device(device)
     cuda = device.startswith("cuda")
     ladder = sizes or (QUICK if quick else (GPU_LADDER if cuda else CPU_LADDER))
@@ -246,6 +248,10 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
             row["peak_gpu_mem_mb"] = (wp.get_mempool_used_mem_high(device) / 2 ** 20
                                       if cuda and wp.is_mempool_enabled(device) else None)
             rows.append(row)
+            if output is not None:
+                from pathlib import Path
+                from .results import atomic_write_bytes
+                atomic_write_bytes(Path(output), main_json(rows).encode())
     return rows
 
 

@@ -69,6 +69,8 @@ def build_parser():
     bn.add_argument("--steps", type=int, default=5, help="timed coupled steps per row (default 5)")
     bn.add_argument("--parts", default=None,
                     help="comma list of assembly,skfem,flux,thermal,full,reduced (default: all)")
+    bn.add_argument("--output", "-o", default=None, metavar="FILE",
+                    help="also write the rows as JSON to FILE after each mesh (kept if the run is killed)")
     bn.add_argument("--full-limit", type=float, default=None, metavar="DOFS",
                     help="largest mesh (structural dofs) for the full-model step (default 2.1e5 on CUDA, 5e4 on CPU)")
     sub.add_parser("cases", help="list the bundled cases")
@@ -220,7 +222,7 @@ def cmd_bench(args):
         print(f"thermoflex: {what}", file=sys.stderr)
         return EXIT_BAD_INPUT
     rows = bench(args.device, quick=args.quick, sizes=sizes, modes=args.modes, steps=args.steps, parts=parts,
-                 full_limit=args.full_limit)
+                 full_limit=args.full_limit, output=args.output)
     if args.json:
         print(main_json(rows))
     else:

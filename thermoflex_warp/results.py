@@ -47,7 +47,8 @@ CONVENTIONS = {
 }
 
 
-def _atomic_write_bytes(path: Path, data: bytes):
+def atomic_write_bytes(path: Path, data: bytes):
+    """Write data to path through a temporary file and a rename (never a half-written file)."""
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as f:
         f.write(data)
@@ -144,9 +145,9 @@ class Results:
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
         atomic_savez(d / "results.npz", self.arrays)
-        _atomic_write_bytes(d / "summary.json", json.dumps(self.summary(), indent=2).encode())
+        atomic_write_bytes(d / "summary.json", json.dumps(self.summary(), indent=2).encode())
         if self.case_toml is not None:
-            _atomic_write_bytes(d / "case.toml", self.case_toml.encode())
+            atomic_write_bytes(d / "case.toml", self.case_toml.encode())
         if figure:
             from .plotting import summary_figure
             summary_figure(self, d / "summary.png")

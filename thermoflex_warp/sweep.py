@@ -21,7 +21,7 @@ import json
 import os
 from pathlib import Path
 
-from .results import _atomic_write_bytes
+from .results import atomic_write_bytes
 
 FIGURES = ("max_abs_tip_deflection_m", "max_abs_tip_temperature_difference_K", "max_temperature_K",
            "min_temperature_K", "max_attitude_error_deg")
@@ -56,7 +56,7 @@ def run_point(case_toml, overrides, directory, kind="coupled", t_end=None, devic
     sim = Simulation(case, device=device or os.environ.get("THERMOFLEX_DEVICE"),
                      thermal_only=kind == "thermal-only", mechanical_only=kind == "mechanical-only")
     d.mkdir(parents=True, exist_ok=True)
-    _atomic_write_bytes(d / "params.json", json.dumps(_jsonable(overrides)).encode())
+    atomic_write_bytes(d / "params.json", json.dumps(_jsonable(overrides)).encode())
     from .integrator import ConvergenceError
     try:
         res = sim.run(t_end=t_end, progress=False, checkpoint_dir=d)
@@ -139,14 +139,14 @@ def sweep(case, params, scheduler=None, workers=None, gpus=0, output="thermoflex
 
 def write_table(rows, out):
     out = Path(out)
-    _atomic_write_bytes(out / "sweep.json", json.dumps(rows, indent=1).encode())
+    atomic_write_bytes(out / "sweep.json", json.dumps(rows, indent=1).encode())
     keys = list(dict.fromkeys(k for r in rows for k in r))
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=keys)
     w.writeheader()
     for r in rows:
         w.writerow({k: json.dumps(v) if isinstance(v, (list, dict)) else v for k, v in r.items()})
-    _atomic_write_bytes(out / "sweep.csv", buf.getvalue().encode())
+    atomic_write_bytes(out / "sweep.csv", buf.getvalue().encode())
     plot_table(rows, out / "sweep.png")
 
 
