@@ -140,3 +140,16 @@ def test_krylov_results_are_read_only():
     T2, _, _ = kr.step(T1 + 1.0, V1, 25.05, 0.05, sim._fluxes_factory(), tol=TOL)   # a new array is uploaded
     T3, _, _ = kr.step(T1, V1, 25.05, 0.05, sim._fluxes_factory(), tol=TOL)
     assert np.max(np.abs((T2 - T3)[0::2])) > 0.5
+
+
+def test_krylov_thermal_only_run_matches_direct():
+    """`--thermal-only` with the Krylov solve: an orbit arc over the eclipse exit at thermal_dt = 20 s
+    records the same tip temperatures as SuperLU (bound as above, per recorded step)."""
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [8, 4], "solver.thermal_dt": 20.0,
+                                                 "solver.tolerance": TOL})
+    r = {ls: Simulation(case.override({"solver.linear_solver": ls}), device="cpu", thermal_only=True)
+         .run(t_end=400.0, progress=False) for ls in ("direct", "krylov")}
+    for name in ("tip_temperature_mean", "tip_temperature_difference", "temperature_max"):
+        a, b = r["direct"][name], r["krylov"][name]
+        assert np.max(np.abs(a - b)) <= 10 * TOL * max(np.max(np.abs(r["direct"]["temperature_max"])), 1.0), name
+    assert np.ptp(r["direct"]["tip_temperature_mean"]) > 1.0          # the arc does heat the plate
