@@ -82,3 +82,22 @@ def test_device_projection_and_slopes_match_host(device):
     q = np.linspace(-1.0, 1.0, b.nf)
     out = wp.zeros((fe.mesh.n_nodes, 4), dtype=wp.float64, device=device)
     np.testing.assert_allclose(b.slopes_device(q, out).numpy(), b.nodal(q)[:, :4], rtol=0, atol=1e-12 * np.abs(b.Phi).max())
+
+
+def test_reduced_unit_geometric_stiffness_equals_the_projected_full_one():
+    """ReducedStiffening.unit contracts the element-constant unit-load resultants with the element
+    sums of the mode-slope products (prestress.ModePairs); reference: Phi^T Kg_k Phi with Kg_k the
+    full-mesh unit-load geometric stiffness (structure.PlateStiffening.unit).  Same sums, another
+    order: 1e-11 of the largest entry."""
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [10, 5], "structure.modes": 7})
+    st = Structure(case)
+    red = st.stiff[0]
+    full, P = red.full, red.body.Phi
+    checked = 0
+    for k in range(len(full.unit)):
+        ref = P.T @ (full.unit.combine(np.eye(len(full.unit))[k]) @ P)
+        got = red.unit.combine(np.eye(len(red.unit))[k]).toarray()
+        scale = max(np.abs(ref).max(), 1e-300)
+        assert np.abs(got - ref).max() <= 1e-11 * scale, k
+        checked += np.abs(ref).max() > 0
+    assert checked >= 6                                   # the in-plane loads do stress the plate

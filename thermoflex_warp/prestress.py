@@ -48,72 +48,99 @@ def point_operators(fe, st=None):
     return Dx, Dy, I
 
 
-class ReducedThermalPrestress:
-    """H (n_nodes, N (N + 1) / 2) for one plate's basis Phi (free dofs) and membrane factor."""
+class ModePairs:
+    """Element sums of the mode-slope products of one plate's basis, by chunks of mode pairs:
+    S_e,mn = sum over the element's points of w (G^m_x G^n_x, G^m_y G^n_y, G^m_x G^n_y + G^m_y G^n_x),
+    so that for element-constant resultants N_e, Phi^T Kg(N) Phi [m, n] = sum_e N_e . S_e,mn."""
 
-    def __init__(self, stiffening, body, chunk=None):
+    def __init__(self, fe, Phi_free, chunk=None):
+        self.fe = fe
+        self.n_modes = Phi_free.shape[1]
+        Phi = np.zeros((fe.n, self.n_modes))
+        Phi[fe.free] = Phi_free
+        self.Dx, self.Dy, self.I = point_operators(fe)
+        self.ne, (st, wq) = fe.mesh.n_elements, fe.mesh.quadrature
+        self.nq = st.shape[0]
+        self.w = np.tile(wq * fe.mesh.a * fe.mesh.b, self.ne)[:, None]         # point weights [m^2]
+        self.w_ref = np.tile(wq, self.ne)[:, None]
+        self.direction = np.tile(np.arange(6), fe.mesh.n_nodes)
+        bend = np.flatnonzero(self.direction < 4)
+        self.Gx, self.Gy = self.Dx[:, bend] @ Phi[bend], self.Dy[:, bend] @ Phi[bend]   # slopes at the points
+        N = self.n_modes
+        self.pairs = [(i, j) for i in range(N) for j in range(i, N)]
+        # mode pairs per pass: ~10 point arrays of 0.4 GB at most
+        self.chunk = chunk or int(max(1, min(64, 5e7 // (self.ne * self.nq))))
+
+    def element_sum(self, x):
+        """(ne nq, k) point values -> (ne, k) element sums."""
+        return x.reshape(self.ne, self.nq, -1).sum(axis=1)
+
+    def chunks(self):
+        """Yields (first pair index, Sxx, Syy, Sxy), each (ne, pairs in the chunk)."""
+        for lo in range(0, len(self.pairs), self.chunk):
+            pr = np.array(self.pairs[lo:lo + self.chunk])
+            gxa, gxb, gya, gyb = self.Gx[:, pr[:, 0]], self.Gx[:, pr[:, 1]], self.Gy[:, pr[:, 0]], self.Gy[:, pr[:, 1]]
+            yield (lo, self.element_sum(self.w * gxa * gxb), self.element_sum(self.w * gya * gyb),
+                   self.element_sum(self.w * (gxa * gyb + gya * gxb)))
+
+    def unpack(self, y):
+        """Symmetric (N, N) matrix from its upper-triangle entries in pair order."""
+        iu = np.array(self.pairs)
+        K = np.zeros((self.n_modes, self.n_modes))
+        K[iu[:, 0], iu[:, 1]] = y
+        K[iu[:, 1], iu[:, 0]] = y
+        return K
+
+    def project_constant(self, N_elements):
+        """Phi^T Kg(N) Phi for each element-constant resultant field in N_elements (k, ne, 3)."""
+        Ns = np.asarray(N_elements).reshape(len(N_elements), -1)                # (k, ne*3)
+        out = np.zeros((Ns.shape[0], len(self.pairs)))
+        for lo, Sxx, Syy, Sxy in self.chunks():
+            S = np.stack([Sxx, Syy, Sxy], axis=1).reshape(3 * self.ne, -1)       # (ne*3, chunk)
+            out[:, lo:lo + S.shape[1]] = Ns @ S
+        return [self.unpack(y) for y in out]
+
+
+class ReducedThermalPrestress:
+    """H (N (N + 1) / 2, n_nodes) for one plate's basis Phi (free dofs) and membrane factor."""
+
+    def __init__(self, stiffening, body, chunk=None, pairs=None):
         fe = stiffening.body.fe
         self.fe, self.n_modes = fe, body.nf
-        Phi = np.zeros((fe.n, body.nf))
-        Phi[fe.free] = body.Phi
-        Dx, Dy, I = point_operators(fe)
+        mp = pairs or ModePairs(fe, body.Phi, chunk)
         Dxc, Dyc, _ = point_operators(fe, [[0.5, 0.5]])                      # centre strains
-        ne, (st, wq) = fe.mesh.n_elements, fe.mesh.quadrature
-        nq = st.shape[0]
-        w = np.tile(wq * fe.mesh.a * fe.mesh.b, ne)                           # point weights [m^2]
-        w_ref = np.tile(wq, ne)
-        direction = np.tile(np.arange(6), fe.mesh.n_nodes)
-        bend = np.flatnonzero(direction < 4)
-        Gx, Gy = Dx[:, bend] @ Phi[bend], Dy[:, bend] @ Phi[bend]              # mode slopes at the points
+        direction = mp.direction
         mem_full = fe.free[stiffening.mem]                                     # free membrane dofs, full numbering
         is_u = direction[mem_full] == 4                                        # u or v, in the factor's order
         mu, mv = mem_full[is_u], mem_full[~is_u]
-        Dxu, Dyv = Dx[:, mu], Dy[:, mv]                                        # div z = z_u,x + z_v,y at the points
+        Dxu, Dyv = mp.Dx[:, mu], mp.Dy[:, mv]                                  # div z = z_u,x + z_v,y at the points
         DxcuT, DycuT = Dxc[:, mu].T.tocsr(), Dyc[:, mu].T.tocsr()
         DxcvT, DycvT = Dxc[:, mv].T.tocsr(), Dyc[:, mv].T.tocsr()
         E, nu, h = fe.E, fe.nu, fe.h
         A11, A12, A33 = E * h / (1 - nu ** 2), E * h * nu / (1 - nu ** 2), E * h / (2 * (1 + nu))
         c = E * fe.alpha * h / (1 - nu)
-        N = body.nf
-        self.pairs = [(i, j) for i in range(N) for j in range(i, N)]
-        if chunk is None:                     # mode pairs per pass: ~10 point arrays of 0.4 GB at most
-            chunk = int(max(1, min(64, 5e7 // (ne * nq))))
+        self.pairs = mp.pairs
         H = np.zeros((len(self.pairs), fe.mesh.n_nodes))
-        IT = I.T.tocsr()
-        wc, wr = w[:, None], w_ref[:, None]
-
-        def element_sum(x):                                                   # (ne nq, k) -> (ne, k)
-            return x.reshape(ne, nq, -1).sum(axis=1)
-
-        for lo in range(0, len(self.pairs), chunk):
-            pr = np.array(self.pairs[lo:lo + chunk])
-            a, b = pr[:, 0], pr[:, 1]
-            gxa, gxb, gya, gyb = Gx[:, a], Gx[:, b], Gy[:, a], Gy[:, b]
-            Sxx = element_sum(wc * gxa * gxb)
-            Syy = element_sum(wc * gya * gyb)
-            Sxy = element_sum(wc * (gxa * gyb + gya * gxb))
+        IT = mp.I.T.tocsr()
+        for lo, Sxx, Syy, Sxy in mp.chunks():
             sx, sy, sxy = A11 * Sxx + A12 * Syy, A12 * Sxx + A11 * Syy, A33 * Sxy
-            g = np.empty((mem_full.size, len(pr)))
+            g = np.empty((mem_full.size, Sxx.shape[1]))
             g[is_u] = DxcuT @ sx + DycuT @ sxy
             g[~is_u] = DycvT @ sy + DxcvT @ sxy
             z = stiffening.lu.solve(g)
             div = Dxu @ z[is_u] + Dyv @ z[~is_u]
-            trace = np.repeat(Sxx + Syy, nq, axis=0)
-            H[lo:lo + len(pr)] = (IT @ (c * (wc * div - wr * trace))).T
+            trace = np.repeat(Sxx + Syy, mp.nq, axis=0)
+            H[lo:lo + Sxx.shape[1]] = (IT @ (c * (mp.w * div - mp.w_ref * trace))).T
         self.H = H                                                              # (pairs, n_nodes)
+        self._unpack_pairs = mp.unpack
         self.T_ref = float(fe.props.T_ref)
         dev = fe.device
         self._H = wp.array(H, dtype=wp.float64, device=dev)
         self._partial = wp.zeros((H.shape[0], int(min(1024, H.shape[1]))), dtype=wp.float64, device=dev)
         self._y = wp.zeros(H.shape[0], dtype=wp.float64, device=dev)
-        iu = np.array(self.pairs)
-        self._iu = (iu[:, 0], iu[:, 1])
 
     def _unpack(self, y):
-        K = np.zeros((self.n_modes, self.n_modes))
-        K[self._iu] = y
-        K[self._iu[1], self._iu[0]] = y
-        return sp.csr_matrix(K)
+        return sp.csr_matrix(self._unpack_pairs(y))
 
     def matrix(self, T):
         """Kg_r for the plate's (T0, T1) dof vector T: a host array, or a device array (then only the

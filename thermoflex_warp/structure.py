@@ -21,6 +21,7 @@ Unit-load membrane solutions and their Kg are precomputed; each step combines th
 """
 import numpy as np
 import scipy.sparse as sp
+import warp as wp
 
 from . import linalg
 from .assembly import PatternStack
@@ -52,21 +53,45 @@ class PlateStiffening:
             E = np.zeros((3, 3))
             E[i, j] = E[j, i] = 1.0
             loads.append(-np.einsum("ij,ijk->k", E, body.B0))
-        unit = []
+        #: element-constant membrane resultants (Nx, Ny, Nxy) [N/m] of each unit load, (12, ne, 3)
+        self.unit_N = []
         for F in loads:
             F = F.copy()
             F[dirs == 2] = 0.0                          # only the in-plane components load the membrane
-            unit.append(self._kg_of_membrane_load(F[self.mem], thermal=False))
-        self.unit = PatternStack(unit)
+            N = self._membrane_resultants(F[self.mem], thermal=False)
+            self.unit_N.append(np.zeros((fe.mesh.n_elements, 3)) if N is None else N.numpy()[:, 0, :].copy())
+        self.unit_N = np.array(self.unit_N)
+        self._unit = None
 
-    def _kg_of_membrane_load(self, Fm, thermal):
+    @property
+    def unit(self):
+        """The unit-load Kg (full free dofs) on their union pattern, built on first use (the full
+        model; the reduced one contracts unit_N with the mode products instead)."""
+        if self._unit is None:
+            fe = self.body.fe
+            Kgs = []
+            for N in self.unit_N:
+                Np = wp.array(np.repeat(N[:, None, :], fe.nq, axis=1), dtype=wp.float64, device=fe.device)
+                Kgs.append(fe.reduce(fe.geometric_stiffness(Np, element_constant=True)).tocsr())
+            self._unit = PatternStack(Kgs)
+        return self._unit
+
+    def _membrane_resultants(self, Fm, thermal):
+        """Device resultants (ne, nq, 3) of the membrane solve for the free membrane load Fm (None
+        for a zero mechanical load)."""
         fe = self.body.fe
         if not np.any(Fm) and not thermal:
-            return sp.csr_matrix((self.body.nf, self.body.nf))
+            return None
         um = self.lu.solve(Fm)
         U = np.zeros(fe.n)
         U[fe.free[self.mem]] = um
-        N = fe.membrane_resultants(U, thermal=thermal)        # element-centre values, constant per element
+        return fe.membrane_resultants(U, thermal=thermal)        # element-centre values, constant per element
+
+    def _kg_of_membrane_load(self, Fm, thermal):
+        fe = self.body.fe
+        N = self._membrane_resultants(Fm, thermal)
+        if N is None:
+            return sp.csr_matrix((self.body.nf, self.body.nf))
         return fe.reduce(fe.geometric_stiffness(N, element_constant=True)).tocsr()
 
     def coefficients(self, a_P, wd_P, w_P):
@@ -90,10 +115,11 @@ class ReducedStiffening:
     """The unit-load and thermal geometric stiffness of a plate projected on its reduced basis."""
 
     def __init__(self, full: PlateStiffening, body: ReducedPlate):
+        from .prestress import ModePairs
         self.full, self.body = full, body
-        P = body.Phi
-        self.unit = PatternStack([sp.csr_matrix(P.T @ (full.unit.combine(np.eye(len(full.unit))[k]) @ P))
-                                  for k in range(len(full.unit))])
+        self.pairs = ModePairs(full.body.fe, body.Phi)
+        # Phi^T Kg(N_k) Phi by contracting the element-constant unit resultants with the mode products
+        self.unit = PatternStack([sp.csr_matrix(K) for K in self.pairs.project_constant(full.unit_N)])
         self.coefficients = full.coefficients
         self._prestress = None
 
@@ -110,7 +136,7 @@ class ReducedStiffening:
         built on first use (runs without thermal loads never pay for it)."""
         if self._prestress is None:
             from .prestress import ReducedThermalPrestress
-            self._prestress = ReducedThermalPrestress(self.full, self.body)
+            self._prestress = ReducedThermalPrestress(self.full, self.body, pairs=self.pairs)
         return self._prestress
 
     def thermal_fast(self, T):
@@ -245,7 +271,6 @@ class Structure:
     def thermal_state(self, T_plates):
         """(elastic load vector, thermal-prestress Kg or None) of the plates' (T0, T1) fields, with one
         thermal-load kernel launch per plate."""
-        import warp as wp
         loads, kgs = [], []
         reduced = self.n_modes > 0
         for i, (b, T) in enumerate(zip(self.bodies, T_plates)):
