@@ -17,3 +17,20 @@ def save(fig, path):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def run_and_plot(argv, doc, t_end, output, run, plot, png):
+    """The examples' shared command line (--device, --t-end [s], --output DIR): run(device, t_end),
+    then plot(results, DIR/png).  Returns (results, the png path)."""
+    import argparse
+    from pathlib import Path
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--t-end", type=float, default=t_end)
+    ap.add_argument("--output", default=output)
+    args = ap.parse_args(argv)
+    res = run(args.device, args.t_end)
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    plot(res, out / png)
+    return res, out / png

@@ -7,7 +7,6 @@ mode against the Rayleigh stiffness damping b_K (from `stability`), and coupled 
 b_K = 0, half the critical value and 1.5 times it, started from the steady state with a small
 first-mode deflection: the oscillation grows less, and then decays, as damping rises.
 """
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -63,20 +62,13 @@ def plot(res, path):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--device", default="cpu")
-    ap.add_argument("--t-end", type=float, default=120.0)
-    ap.add_argument("--output", default="thermoflex-out/damping-study")
-    args = ap.parse_args(argv)
-    res = run(args.device, args.t_end)
-    out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
-    plot(res, out / "damping_study.png")
+    from _common import run_and_plot
+    res, png = run_and_plot(argv, __doc__, 120.0, "thermoflex-out/damping-study", run, plot, "damping_study.png")
     print(f"critical b_K = {res['critical']:.4g} s")
     for b, (t, w) in res["transients"].items():
         half = t > t[-1] / 2
         print(f"  b_K = {b:.4g} s: late/early amplitude {np.abs(w[half]).max() / np.abs(w[~half]).max():.3f}")
-    print(f"wrote {out / 'damping_study.png'}")
+    print(f"wrote {png}")
     return res
 
 

@@ -7,7 +7,6 @@ model), with the heat loads switched on one by one.  Earth IR keeps the array wa
 eclipse and, on the Earth-facing back, changes the through-thickness difference and so the
 thermal bending and the snap at the exit; albedo adds on the day side.
 """
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -40,19 +39,12 @@ def plot(results, path):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--device", default="cpu")
-    ap.add_argument("--t-end", type=float, default=90.0)
-    ap.add_argument("--output", default="thermoflex-out/flux-ablation")
-    args = ap.parse_args(argv)
-    res = run(args.device, args.t_end)
-    out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
-    plot(res, out / "flux_ablation.png")
+    from _common import run_and_plot
+    res, png = run_and_plot(argv, __doc__, 90.0, "thermoflex-out/flux-ablation", run, plot, "flux_ablation.png")
     for k, r in res.items():
         print(f"{k:>22}: tip deflection {np.ptp(r['tip_deflection']) * 1e3:.4f} mm peak-to-peak, "
               f"|dT| <= {np.abs(r['tip_temperature_difference']).max() * 1e3:.2f} mK")
-    print(f"wrote {out / 'flux_ablation.png'}")
+    print(f"wrote {png}")
     return res
 
 

@@ -8,7 +8,6 @@ computed hub attitude, `full` with the computed attitude and the deformed normal
 full model closes the loop deflection -> heating -> thermal moment: its tip oscillation grows
 (thermal flutter) and, through the conserved angular momentum, turns the hub.
 """
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -54,19 +53,12 @@ def growth(r, t_min=20.0):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--device", default="cpu")
-    ap.add_argument("--t-end", type=float, default=200.0)
-    ap.add_argument("--output", default="thermoflex-out/three-models")
-    args = ap.parse_args(argv)
-    res = run(args.device, args.t_end)
-    out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
-    plot(res, out / "three_models.png")
+    from _common import run_and_plot
+    res, png = run_and_plot(argv, __doc__, 200.0, "thermoflex-out/three-models", run, plot, "three_models.png")
     for m, r in res.items():
         print(f"{m:>14}: max |tip| {np.abs(r['tip_deflection']).max() * 1e3:.3f} mm, "
               f"max attitude error {r['attitude_error_deg'].max():.2e} deg")
-    print(f"wrote {out / 'three_models.png'}")
+    print(f"wrote {png}")
     return res
 
 
