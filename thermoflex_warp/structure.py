@@ -219,19 +219,14 @@ class Structure:
         return R + A @ S / self.mass
 
     # ------------------------------------------------------------------ forces
-    def geometric_stiffness(self, A, Rdd, w, wd, thermal_T=None):
-        """Block-diagonal Kg (free dofs) for the current frame motion and (optionally) temperatures."""
+    def geometric_stiffness(self, A, Rdd, w, wd):
+        """Block-diagonal Kg (free dofs) of the inertial membrane loads for the current frame motion
+        (the thermal prestress comes from :meth:`thermal_state`)."""
         if not self.stiffening:
             return None
-        blocks = []
         a_hub = A.T @ Rdd
-        for i, (b, st) in enumerate(zip(self.bodies, self.stiff)):
-            C = b.C
-            Kg = st.inertial(C.T @ a_hub, C.T @ wd, C.T @ w)
-            if thermal_T is not None:
-                Kg = Kg + st.thermal(thermal_T[i])
-            blocks.append(Kg)
-        return _block_diag(blocks)
+        return _block_diag([st.inertial(b.C.T @ a_hub, b.C.T @ wd, b.C.T @ w)
+                            for b, st in zip(self.bodies, self.stiff)])
 
     def elastic_forces(self, w, q, qd, Bs, Kg=None, f_ext=None):
         """f_ext - f_cf - f_cor - D q' - (K + Kg) q (free dofs)."""
