@@ -101,3 +101,29 @@ def test_reduced_unit_geometric_stiffness_equals_the_projected_full_one():
         assert np.abs(got - ref).max() <= 1e-11 * scale, k
         checked += np.abs(ref).max() > 0
     assert checked >= 6                                   # the in-plane loads do stress the plate
+
+
+def test_mode_pair_sums_do_not_depend_on_the_row_blocks():
+    """prestress.ModePairs.chunks: S_e,mn = sum_points w G^m G^n computed by blocks of rows m must give
+    the same (ne, pairs) tables in pair order for any block size (1, 3: uneven, N: one block), and
+    equal the direct point sums; the same products in another order: 1e-13 of the largest entry."""
+    from thermoflex_warp.prestress import ModePairs
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [6, 3], "structure.modes": 7})
+    b = Structure(case).bodies[0]
+    ref = ModePairs(b.fe, b.Phi, chunk=b.nf)
+    tables = []
+    for chunk in (1, 3, b.nf):
+        mp = ModePairs(b.fe, b.Phi, chunk=chunk)
+        got = np.zeros((3, mp.ne, len(mp.pairs)))
+        for lo, *S in mp.chunks():
+            got[:, :, lo:lo + S[0].shape[1]] = S
+        tables.append(got)
+    ne, nq = ref.ne, ref.nq
+    gx, gy, w = (x.reshape(ne, nq, -1) for x in (ref.Gx, ref.Gy, np.broadcast_to(ref.w, ref.Gx.shape)))
+    m, n = np.array(ref.pairs).T
+    direct = np.stack([(w[:, :, m] * gx[:, :, m] * gx[:, :, n]).sum(1), (w[:, :, m] * gy[:, :, m] * gy[:, :, n]).sum(1),
+                       (w[:, :, m] * (gx[:, :, m] * gy[:, :, n] + gy[:, :, m] * gx[:, :, n])).sum(1)])
+    scale = np.abs(direct).max()
+    assert scale > 0
+    for got in tables:
+        assert np.abs(got - direct).max() <= 1e-13 * scale

@@ -67,21 +67,27 @@ class ModePairs:
         bend = np.flatnonzero(self.direction < 4)
         self.Gx, self.Gy = self.Dx[:, bend] @ Phi[bend], self.Dy[:, bend] @ Phi[bend]   # slopes at the points
         N = self.n_modes
-        self.pairs = [(i, j) for i in range(N) for j in range(i, N)]
-        # mode pairs per pass: ~10 point arrays of 0.4 GB at most
-        self.chunk = chunk or int(max(1, min(64, 5e7 // (self.ne * self.nq))))
-
-    def element_sum(self, x):
-        """(ne nq, k) point values -> (ne, k) element sums."""
-        return x.reshape(self.ne, self.nq, -1).sum(axis=1)
+        self.pairs = [(i, j) for i in range(N) for j in range(i, N)]          # row-major upper triangle
+        # rows m of the (m, n) pair table per pass: three (ne, rows, N) products of ~0.4 GB at most
+        self.chunk = chunk or int(max(1, min(N, 5e7 // (self.ne * N))))
 
     def chunks(self):
-        """Yields (first pair index, Sxx, Syy, Sxy), each (ne, pairs in the chunk)."""
-        for lo in range(0, len(self.pairs), self.chunk):
-            pr = np.array(self.pairs[lo:lo + self.chunk])
-            gxa, gxb, gya, gyb = self.Gx[:, pr[:, 0]], self.Gx[:, pr[:, 1]], self.Gy[:, pr[:, 0]], self.Gy[:, pr[:, 1]]
-            yield (lo, self.element_sum(self.w * gxa * gxb), self.element_sum(self.w * gya * gyb),
-                   self.element_sum(self.w * (gxa * gyb + gya * gxb)))
+        """Yields (first pair index, Sxx, Syy, Sxy), each (ne, pairs in the chunk): the pairs of a
+        block of rows m (all n >= m), as batched per-element products over the points."""
+        ne, nq, N = self.ne, self.nq, self.n_modes
+        Gx, Gy = self.Gx.reshape(ne, nq, N), self.Gy.reshape(ne, nq, N)
+        w = self.w.reshape(ne, nq, 1)
+        for i0 in range(0, N, self.chunk):
+            i1 = min(N, i0 + self.chunk)
+            r, c = np.triu_indices(N)
+            keep = (r >= i0) & (r < i1)
+            r, c = r[keep] - i0, c[keep]
+            wgx, wgy = w * Gx[:, :, i0:i1], w * Gy[:, :, i0:i1]
+            Sxx = np.einsum("eqm,eqn->emn", wgx, Gx, optimize=True)[:, r, c]
+            Syy = np.einsum("eqm,eqn->emn", wgy, Gy, optimize=True)[:, r, c]
+            Sxy = (np.einsum("eqm,eqn->emn", wgx, Gy, optimize=True)
+                   + np.einsum("eqm,eqn->emn", wgy, Gx, optimize=True))[:, r, c]
+            yield i0 * N - i0 * (i0 - 1) // 2, Sxx, Syy, Sxy
 
     def unpack(self, y):
         """Symmetric (N, N) matrix from its upper-triangle entries in pair order."""
