@@ -11,7 +11,7 @@ case $what in
     mkdir -p $HOME/site && cat $HOME/wstage/warp.part.00 .gpu/warp.part.01 | xz -d -T0 | tar -x -C $HOME/site
     if [ -d .gpu/dask ]; then python3 -m pip install -q --no-index --no-deps --target $HOME/site .gpu/dask/*.whl; fi
     python3 -m pip install -q --no-deps --no-build-isolation --no-index --target $HOME/tfw .
-    python3 -c "import warp, thermoflex_warp.kernels; warp.init(); print('warp', warp.__version__)" ;;
+    (cd /tmp && python3 -c "import warp, thermoflex_warp.kernels; warp.init(); print('warp', warp.__version__)") ;;
   tests)
     rm -rf /tmp/t2 && mkdir /tmp/t2 && cp -r tests examples /tmp/t2 && cd /tmp/t2
     python3 -m pytest -q -p no:cacheprovider tests -k cuda "$@" ;;

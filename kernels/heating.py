@@ -68,14 +68,15 @@ def earth_view_factor(cos_g: wp.float64, H: wp.float64) -> wp.float64:
     zero = wp.float64(0.0)
     c = clip(cos_g, -one, one)
     invH = one / H
+    invH2 = invH * invH                          # products, not divisions (costly in float64 on GPUs)
     if c >= invH:
-        return c / (H * H)
+        return c * invH2
     if c <= -invH:
         return zero
     L = wp.sqrt(wp.max(H * H - one, zero))
     q = wp.sqrt(wp.max(one - H * H * c * c, zero))
-    pi = wp.float64(3.141592653589793)
-    f = (wp.atan2(q, L) + (c * wp.atan2(q, -L * c) - L * q) / (H * H)) / pi
+    inv_pi = wp.float64(0.3183098861837907)      # 1 / pi
+    f = (wp.atan2(q, L) + (c * wp.atan2(q, -L * c) - L * q) * invH2) * inv_pi
     return wp.max(f, zero)
 
 

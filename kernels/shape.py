@@ -122,9 +122,9 @@ def bfs_slopes(
             dx = d % 2
             dy = d / 2
             q = wdofs[node, d]
-            wx += hermite_ds(s, a, ix, dx) * hermite(t, b, iy, dy) * q / a
-            wy += hermite(s, a, ix, dx) * hermite_ds(t, b, iy, dy) * q / b
-    return wp.vec2d(wx, wy)
+            wx += hermite_ds(s, a, ix, dx) * hermite(t, b, iy, dy) * q
+            wy += hermite(s, a, ix, dx) * hermite_ds(t, b, iy, dy) * q
+    return wp.vec2d(wx / a, wy / b)             # one division each (float64 division is costly on GPUs)
 
 
 @wp.func

@@ -235,6 +235,24 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
                 row["flux_batch_s"] = _median_time(
                     lambda: [heat.element_fluxes(prm, slopes) for _ in range(batch)], device, 5) / batch
                 row["flux_batch_gbps"] = nbytes / row["flux_batch_s"] / 1e9
+                if cuda:
+                    # the same 20 launches replayed as one CUDA graph: no Python launch cost at all,
+                    # the kernels' own time back to back
+                    with wp.ScopedCapture(device) as cap:
+                        for _ in range(batch):
+                            heat.element_fluxes(prm, slopes)
+                    row["flux_graph_s"] = _median_time(lambda: wp.capture_launch(cap.graph), device, 5) / batch
+                    row["flux_graph_gbps"] = nbytes / row["flux_graph_s"] / 1e9
+                    # a copy moving the same bytes (half read, half written), also as one graph:
+                    # the bandwidth a kernel of this size can reach on this device
+                    src = wp.zeros(nbytes // 16, dtype=wp.float64, device=device)
+                    dst = wp.zeros_like(src)
+                    with wp.ScopedCapture(device) as cap_copy:
+                        for _ in range(batch):
+                            wp.copy(dst, src)
+                    t_copy = _median_time(lambda: wp.capture_launch(cap_copy.graph), device, 5) / batch
+                    row["copy_same_bytes_gbps"] = 2 * src.size * 8 / t_copy / 1e9
+                    del src, dst
                 row["copy_gbps"] = copy
             if "thermal" in parts and row["dofs"] <= step_limit:
                 for ls in ("direct", "krylov"):
