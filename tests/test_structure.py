@@ -71,6 +71,31 @@ def test_torque_free_satellite_conserves_momenta_to_second_order():
     assert np.max(np.abs(A.T @ A - np.eye(3))) < 1e-13
 
 
+def test_bordered_mass_solve_equals_the_assembled_solve():
+    """dynamics.BorderedMass.solve: block elimination of the 6-row rigid border with a factor of the
+    constant M_ff (Schur complement Mrr - Mrf M_ff^-1 Mrf^T) solves the same system as SuperLU on
+    the assembled bordered matrix, for a spinning, deflected state; both are backward stable on this
+    SPD matrix (cond ~5e10 from the slope-dof scaling), so they agree to ~cond(M) eps relative
+    to the solution: 1e-9 of its scale (7e-14 seen); the refined solution's backward error is round-off."""
+    import scipy.sparse.linalg as spla
+    from thermoflex_warp import linalg
+    from thermoflex_warp.dynamics import BorderedMass
+    st = Structure(load_case("leo-solar-array").override({"plate.0.mesh": [6, 3]}))
+    q = np.random.default_rng(3).normal(0.0, 1e-3, st.nf)
+    A = np.eye(3)
+    _, S, I, Mwf, Sb = st.state_terms(q)
+    Mrr, Mrf = st.rigid_block(A, S, I, Mwf, Sb)
+    M = BorderedMass(Mrr, Mrf, st.M_ff)
+    assert np.abs(np.asarray(Mrf)).max() > 0                      # the border does couple
+    Q = np.random.default_rng(4).normal(size=6 + st.nf)
+    ref = spla.spsolve(M.sparse().tocsc(), Q)
+    got = M.solve(Q, linalg.factorize(st.M_ff))
+    assert np.abs(got - ref).max() <= 1e-9 * np.abs(ref).max()
+    # componentwise backward error (Oettli-Prager) of the refined solution: round-off, <= 1e-13
+    Ms = abs(M.sparse())
+    assert np.max(np.abs(M @ got - Q) / (Ms @ np.abs(got) + np.abs(Q))) <= 1e-13
+
+
 @pytest.mark.parametrize("axis, coef_stiff, coef_conv", [([0, 0, 1], 1.193, 0.0), ([0, 1, 0], 0.193, -1.0)])
 @pytest.mark.parametrize("ratio", [0.1, 0.3])
 def test_rotating_strip_first_bending_frequency(axis, coef_stiff, coef_conv, ratio):

@@ -57,6 +57,24 @@ class BorderedMass:
         ar, af = a[:6], a[6:]
         return np.concatenate([self.Mrr @ ar + self.Mrf @ af, self.Mrf.T @ ar + self.Mff @ af])
 
+    def solve(self, Q, lu_ff):
+        """a = M^-1 Q by block elimination with a factor of the constant M_ff (``lu_ff.solve``):
+        a_r = (Mrr - Mrf M_ff^-1 Mrf^T)^-1 (Q_r - Mrf M_ff^-1 Q_f), a_f = M_ff^-1 (Q_f - Mrf^T a_r),
+        and one step of iterative refinement against the whole product."""
+        n = self.Mrr.shape[0]
+        Mrf = np.asarray(self.Mrf.toarray() if sp.issparse(self.Mrf) else self.Mrf)
+        Y = lu_ff.solve(np.ascontiguousarray(Mrf.T))                       # M_ff^-1 Mrf^T  (nf, n)
+        schur = np.asarray(self.Mrr) - Mrf @ Y
+
+        def once(r):
+            y = lu_ff.solve(np.ascontiguousarray(r[n:]))
+            ar = np.linalg.solve(schur, r[:n] - Mrf @ y)
+            return np.concatenate([ar, y - Y @ ar])
+
+        Q = np.asarray(Q, dtype=float)
+        a = once(Q)
+        return a + once(Q - self @ a)
+
     def sparse(self):
         return sp.bmat([[sp.csr_matrix(self.Mrr), sp.csr_matrix(self.Mrf)],
                         [sp.csr_matrix(self.Mrf.T), self.Mff]], format="csr")
@@ -105,6 +123,7 @@ class StructuralStepper:
         self.refactor_after = 3
         self._lu = None
         self._lu_h = None
+        self._lu_mass = None          # factor of the constant flexible mass M_ff (initial accelerations)
 
     # ------------------------------------------------------------------ initial state
     def initial_state(self, A0, w0, q0=None, qd0=None):
@@ -128,10 +147,14 @@ class StructuralStepper:
         return s
 
     def _solve_accelerations(self, s):
+        """Accelerations of a state: M a = Q, with M_ff (constant) factorised once per stepper and
+        the 6-row rigid border eliminated (BorderedMass.solve)."""
         M, Q = self._mass_and_forces(s, s.t, s.Rdd, s.wd)[:2]
+        if self._lu_mass is None:
+            self._lu_mass = linalg.factorize(self.st.M_ff)
         if isinstance(M, BorderedMass):
-            M = M.sparse()
-        return linalg.solve(M, Q)
+            return M.solve(Q, self._lu_mass)
+        return self._lu_mass.solve(np.asarray(Q, dtype=float))
 
     # ------------------------------------------------------------------ equations
     def _mass_and_forces(self, s, t, Rdd, wd):
