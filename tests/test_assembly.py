@@ -64,3 +64,24 @@ def test_coupled_step_with_gathers_equals_straightforward_assembly(device, monke
         a, b = fast[name], slow[name]
         assert np.max(np.abs(a)) > 0
         assert np.max(np.abs(a - b)) <= 1e-10 * np.max(np.abs(a)), name
+
+
+def test_pattern_stack_combines_like_the_sum_of_its_matrices():
+    """assembly.PatternStack.combine(c) = sum_k c_k A_k (the definition), for overlapping patterns
+    (dense k x nnz storage) and for disjoint ones (one value and owner per entry, as the direction
+    blocks S_ij = m_i Ms m_j of a plate's mass); same products, at most one addition order apart:
+    1e-15 of the largest term."""
+    import scipy.sparse as sp
+    from thermoflex_warp.assembly import PatternStack
+    rng = np.random.default_rng(5)
+    A = sp.random(40, 40, density=0.2, random_state=6, format="csr") + sp.eye(40)
+    masks = [sp.diags((np.arange(40) % 3 == i).astype(float)) for i in range(3)]
+    disjoint = [(masks[i] @ A @ masks[j]).tocsr() for i in range(3) for j in range(3)]
+    overlapping = [sp.random(40, 40, density=0.2, random_state=s, format="csr") for s in range(4)] + [A]
+    for mats, expect_disjoint in ((disjoint, True), (overlapping, False)):
+        st = PatternStack(mats)
+        assert st.disjoint == expect_disjoint and len(st) == len(mats)
+        c = rng.normal(size=len(mats))
+        ref = sum(ck * m for ck, m in zip(c, mats)).toarray()
+        scale = max(abs(ck) * abs(m).max() for ck, m in zip(c, mats))
+        assert np.abs(st.combine(c).toarray() - ref).max() <= 1e-15 * len(mats) * scale

@@ -94,7 +94,9 @@ class FixedPattern:
 
 class PatternStack:
     """Several sparse matrices of one shape on their union pattern, so that linear combinations
-    ``sum_k c_k A_k`` cost one dense (k x nnz) product instead of k sparse additions."""
+    ``sum_k c_k A_k`` cost one dense (k x nnz) product instead of k sparse additions.  Matrices
+    with disjoint patterns (e.g. the direction blocks S_ij of a plate's mass) are stored as one
+    value and one owner index per entry instead (1/k of the memory): ``c[owner] * values``."""
 
     def __init__(self, matrices):
         mats = [sp.csr_matrix(m) for m in matrices]
@@ -107,17 +109,30 @@ class PatternStack:
         union = union.tocsr()
         union.sort_indices()
         self.indices, self.indptr, self.shape = union.indices.copy(), union.indptr.copy(), shape
-        self.data = np.zeros((len(mats), union.nnz))
+        self.k = len(mats)
         rows = np.repeat(np.arange(shape[0]), np.diff(self.indptr))
         key = rows.astype(np.int64) * shape[1] + self.indices
-        for k, m in enumerate(mats):
+        positions = []
+        for m in mats:
             c = m.tocoo()
-            pos = np.searchsorted(key, c.row.astype(np.int64) * shape[1] + c.col)
-            np.add.at(self.data[k], pos, c.data)
+            positions.append((np.searchsorted(key, c.row.astype(np.int64) * shape[1] + c.col), c.data))
+        self.disjoint = bool(np.all(union.data <= 1.0))       # union.data counts the owners of each entry
+        if self.disjoint:
+            self.values = np.zeros(union.nnz)
+            self.owner = np.zeros(union.nnz, dtype=np.int16)
+            for k, (pos, vals) in enumerate(positions):
+                np.add.at(self.values, pos, vals)
+                self.owner[pos] = k
+            self.data = None
+        else:
+            self.data = np.zeros((self.k, union.nnz))
+            for k, (pos, vals) in enumerate(positions):
+                np.add.at(self.data[k], pos, vals)
 
     def __len__(self):
-        return self.data.shape[0]
+        return self.k
 
     def combine(self, coefficients) -> sp.csr_matrix:
-        d = np.asarray(coefficients, dtype=float) @ self.data
+        c = np.asarray(coefficients, dtype=float)
+        d = c[self.owner] * self.values if self.disjoint else c @ self.data
         return sp.csr_matrix((d, self.indices.copy(), self.indptr.copy()), shape=self.shape)
