@@ -42,7 +42,6 @@ class FixedPattern:
         self.indptr = np.zeros(self.n_dofs + 1, dtype=np.int32)
         np.cumsum(np.bincount(row_of, minlength=self.n_dofs), out=self.indptr[1:])
         self.nnz = uniq.size
-        self.coo_to_nnz = inverse.astype(np.int64)
         off, src = _gather_map(inverse, self.nnz)
         self._m_offsets = wp.array(off, dtype=wp.int32, device=device)
         self._m_source = wp.array(src, dtype=wp.int32, device=device)
