@@ -123,7 +123,7 @@ class StructuralStepper:
         self.refactor_after = 3
         self._lu = None
         self._lu_h = None
-        self._lu_mass = None          # factor of the constant flexible mass M_ff (initial accelerations)
+        self._lu_mass = None          # factor of the constant M_ff for the initial accelerations (freed by step)
 
     # ------------------------------------------------------------------ initial state
     def initial_state(self, A0, w0, q0=None, qd0=None):
@@ -184,6 +184,7 @@ class StructuralStepper:
         step needs more than ``refactor_after`` iterations, when h changes, or when a stale
         tangent fails to converge.  The converged solution is the same either way.
         """
+        self._lu_mass = None          # the initial states are done: free M_ff's factor before the tangent's
         for attempt in range(2):
             stale = self._lu is not None and same_step(self._lu_h, h) and attempt == 0
             try:
