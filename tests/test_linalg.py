@@ -43,3 +43,24 @@ def test_split_solve_equals_the_whole_and_falls_back_when_coupled():
     x = linalg.solve_split(A.tocsr(), b, [g1, g2])
     ref = spla.spsolve(A.tocsc(), b)
     assert np.max(np.abs(x - ref)) <= 1e-10 * np.max(np.abs(ref))
+
+
+def test_split_factor_solves_several_right_hand_sides():
+    """linalg.factorize_split: the block factors solve a (n, k) right-hand side column by column like
+    the whole matrix's factor (as BorderedMass.solve uses it for M_ff^-1 Mrf^T); groups=None gives the
+    whole factor.  SPD blocks, condition ~1e2: 1e-10 of the solution."""
+    A1, A2 = _spd(30, 6), _spd(20, 7)
+    perm = np.random.default_rng(8).permutation(50)
+    g1, g2 = perm[:30], perm[30:]
+    A = sp.lil_matrix((50, 50))
+    A[np.ix_(g1, g1)] = A1.toarray()
+    A[np.ix_(g2, g2)] = A2.toarray()
+    A = A.tocsr()
+    B = np.random.default_rng(9).normal(size=(50, 6))
+    ref = np.linalg.solve(A.toarray(), B)
+    split = linalg.factorize_split(A, [g1, g2])
+    assert isinstance(split, linalg.SplitFactor)
+    for lu in (split, linalg.factorize_split(A, None)):
+        X = lu.solve(B)
+        assert X.shape == B.shape
+        assert np.max(np.abs(X - ref)) <= 1e-10 * np.max(np.abs(ref))

@@ -151,7 +151,7 @@ class StructuralStepper:
         the 6-row rigid border eliminated (BorderedMass.solve)."""
         M, Q = self._mass_and_forces(s, s.t, s.Rdd, s.wd)[:2]
         if self._lu_mass is None:
-            self._lu_mass = linalg.factorize(self.st.M_ff)
+            self._lu_mass = linalg.factorize_split(self.st.M_ff, self.st.bending_membrane_groups())
         if isinstance(M, BorderedMass):
             return M.solve(Q, self._lu_mass)
         return self._lu_mass.solve(np.asarray(Q, dtype=float))

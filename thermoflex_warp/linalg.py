@@ -42,19 +42,39 @@ def solve(A, b):
     return factorize(A, check=False).solve(np.asarray(b, dtype=float))
 
 
-def solve_split(A, b, groups):
-    """x = A^-1 b for an A that does not couple the index groups (e.g. a flat plate's bending and
-    membrane dofs): each diagonal block is factorised on its own (about half the cost of the
-    whole for two groups of a 2-D mesh).  Falls back to :func:`solve` if a coupling block is
-    not exactly zero."""
+class SplitFactor:
+    """Factors of the diagonal blocks of a matrix that does not couple its index groups;
+    ``solve`` takes one right-hand side or several (columns), like SuperLU's."""
+
+    def __init__(self, A, groups):
+        self.n = A.shape[0]
+        self.groups = groups
+        self.lus = [factorize(A[g][:, g], check=False) for g in groups]
+
+    def solve(self, b):
+        b = np.asarray(b, dtype=float)
+        x = np.zeros_like(b)
+        for g, lu in zip(self.groups, self.lus):
+            x[g] = lu.solve(np.ascontiguousarray(b[g]))
+        return x
+
+
+def factorize_split(A, groups):
+    """Factor of A for an A that does not couple the index groups (e.g. a flat plate's bending and
+    membrane dofs): each diagonal block factorised on its own (about half the cost of the whole
+    for two groups of a 2-D mesh).  Falls back to :func:`factorize` if ``groups`` is None or a
+    coupling block is not exactly zero."""
     A = A.tocsr()
+    if groups is None:
+        return factorize(A)
     groups = [np.asarray(g) for g in groups if len(g)]
     for i, gi in enumerate(groups):
         rest = np.concatenate([g for j, g in enumerate(groups) if j != i]) if len(groups) > 1 else gi[:0]
         if rest.size and A[gi][:, rest].count_nonzero():
-            return solve(A, b)
-    x = np.zeros(A.shape[0])
-    b = np.asarray(b, dtype=float)
-    for g in groups:
-        x[g] = solve(A[g][:, g], b[g])
-    return x
+            return factorize(A)
+    return SplitFactor(A, groups)
+
+
+def solve_split(A, b, groups):
+    """x = A^-1 b by :func:`factorize_split`."""
+    return factorize_split(A, groups).solve(b)

@@ -4,7 +4,6 @@ Attitude modes (DESIGN.md section 2): ``free`` (no external torque), ``prescribe
 (the hub follows the profile; its centre is held at the origin), ``controlled`` (PD torque
 on the hub towards ``target``).
 """
-import numpy as np
 
 from . import linalg
 from .attitude import matrix_to_quat, resolve_attitude, rotation_angle_deg
@@ -38,11 +37,7 @@ class MechanicalModel:
         begin with a thermal load step that no physical satellite sees."""
         st = self.structure
         K = st.K_ff if Kg_T is None else (st.K_ff + Kg_T)
-        if st.n_modes == 0:                      # bending and membrane apart (not coupled by K, Kg)
-            dirs = np.concatenate([b.fe.direction[b.fe.free] for b in st.bodies])
-            q0 = linalg.solve_split(K, f_T, [np.flatnonzero(dirs == 2), np.flatnonzero(dirs != 2)])
-        else:
-            q0 = linalg.solve(K, f_T)
+        q0 = linalg.solve_split(K, f_T, st.bending_membrane_groups())   # K, Kg: bending and membrane apart
         self.stepper.f_ext = lambda t, s, f=f_T: f
         self.stepper.kg_thermal = lambda t, s, K=Kg_T: K
         self.state = self.stepper.initial_state(self.attitude.A0, self.attitude.omega0, q0)

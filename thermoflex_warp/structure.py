@@ -175,6 +175,14 @@ class Structure:
         d = case.damping
         self.D_ff = (float(d.rayleigh_mass) * self.M_ff + float(d.rayleigh_stiffness) * self.K_ff).tocsr()
 
+    def bending_membrane_groups(self):
+        """Indices of the out-of-plane (w and its slopes) and in-plane (u, v) free dofs of the full
+        model, which its K, M and Kg do not couple (flat plates); None for the reduced model."""
+        if self.n_modes != 0:
+            return None
+        dirs = np.concatenate([b.fe.direction[b.fe.free] for b in self.bodies])
+        return [np.flatnonzero(dirs == 2), np.flatnonzero(dirs != 2)]
+
     def split(self, q):
         return [q[self.offsets[i]:self.offsets[i + 1]] for i in range(len(self.bodies))]
 
