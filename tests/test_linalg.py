@@ -26,15 +26,20 @@ def test_symmetric_mode_and_positive_real_solves():
         assert np.max(np.abs(x - ref)) <= 1e-10 * np.max(np.abs(ref))
 
 
+def _uncoupled(n1, n2, seeds):
+    """An SPD (n1 + n2)^2 matrix (LIL) of two interleaved index groups that it does not couple."""
+    perm = np.random.default_rng(seeds[2]).permutation(n1 + n2)
+    g1, g2 = perm[:n1], perm[n1:]
+    A = sp.lil_matrix((n1 + n2, n1 + n2))
+    A[np.ix_(g1, g1)] = _spd(n1, seeds[0]).toarray()
+    A[np.ix_(g2, g2)] = _spd(n2, seeds[1]).toarray()
+    return A, g1, g2
+
+
 def test_split_solve_equals_the_whole_and_falls_back_when_coupled():
     """Two uncoupled groups (interleaved, like bending and membrane dofs): solved apart = solved
     whole; a single coupling entry makes solve_split use the whole matrix (still the right x)."""
-    A1, A2 = _spd(60, 3), _spd(40, 4)
-    perm = np.random.default_rng(5).permutation(100)
-    g1, g2 = perm[:60], perm[60:]
-    A = sp.lil_matrix((100, 100))
-    A[np.ix_(g1, g1)] = A1.toarray()
-    A[np.ix_(g2, g2)] = A2.toarray()
+    A, g1, g2 = _uncoupled(60, 40, seeds=(3, 4, 5))
     b = np.cos(np.arange(100.0))
     x = linalg.solve_split(A.tocsr(), b, [g1, g2])
     ref = spla.spsolve(A.tocsc(), b)
@@ -49,12 +54,7 @@ def test_split_factor_solves_several_right_hand_sides():
     """linalg.factorize_split: the block factors solve a (n, k) right-hand side column by column like
     the whole matrix's factor (as BorderedMass.solve uses it for M_ff^-1 Mrf^T); groups=None gives the
     whole factor.  SPD blocks, condition ~1e2: 1e-10 of the solution."""
-    A1, A2 = _spd(30, 6), _spd(20, 7)
-    perm = np.random.default_rng(8).permutation(50)
-    g1, g2 = perm[:30], perm[30:]
-    A = sp.lil_matrix((50, 50))
-    A[np.ix_(g1, g1)] = A1.toarray()
-    A[np.ix_(g2, g2)] = A2.toarray()
+    A, g1, g2 = _uncoupled(30, 20, seeds=(6, 7, 8))
     A = A.tocsr()
     B = np.random.default_rng(9).normal(size=(50, 6))
     ref = np.linalg.solve(A.toarray(), B)
