@@ -47,7 +47,6 @@ class SplitFactor:
     ``solve`` takes one right-hand side or several (columns), like SuperLU's."""
 
     def __init__(self, A, groups):
-        self.n = A.shape[0]
         self.groups = groups
         self.lus = [factorize(A[g][:, g], check=False) for g in groups]
 

@@ -77,11 +77,11 @@ class ModePairs:
         ne, nq, N = self.ne, self.nq, self.n_modes
         Gx, Gy = self.Gx.reshape(ne, nq, N), self.Gy.reshape(ne, nq, N)
         w = self.w.reshape(ne, nq, 1)
+        rows, cols = np.triu_indices(N)                                   # pair order
         for i0 in range(0, N, self.chunk):
             i1 = min(N, i0 + self.chunk)
-            r, c = np.triu_indices(N)
-            keep = (r >= i0) & (r < i1)
-            r, c = r[keep] - i0, c[keep]
+            keep = (rows >= i0) & (rows < i1)
+            r, c = rows[keep] - i0, cols[keep]
             wgx, wgy = w * Gx[:, :, i0:i1], w * Gy[:, :, i0:i1]
             Sxx = np.einsum("eqm,eqn->emn", wgx, Gx, optimize=True)[:, r, c]
             Syy = np.einsum("eqm,eqn->emn", wgy, Gy, optimize=True)[:, r, c]
