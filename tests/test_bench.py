@@ -40,6 +40,21 @@ def test_bench_parts_and_bad_input(capsys, tmp_path):
     assert "--parts" in capsys.readouterr().err
 
 
+def test_bench_profile_writes_the_timed_steps(capsys, tmp_path):
+    """--profile DIR: the timed coupled steps of each model run under cProfile, saved as a loadable
+    .prof whose entries include the coupled step, and a text of the largest own times."""
+    import pstats
+    prof = tmp_path / "prof"
+    assert main(["bench", "--sizes", "8x4", "--parts", "reduced", "--modes", "2", "--steps", "1",
+                 "--json", "--profile", str(prof)]) == 0
+    (r,) = json.loads(capsys.readouterr().out)
+    assert r["step_s_reduced"] > 0 and r["step_s"] is None
+    stats = pstats.Stats(str(prof / "step-8x4-reduced.prof"))
+    assert any(name == "step" for (_, _, name) in stats.stats)
+    assert "Ordered by: internal time" in (prof / "step-8x4-reduced.txt").read_text()
+    assert not (prof / "step-8x4-full.prof").exists()
+
+
 def test_fit_exponent_recovers_a_power_law():
     """The least-squares log-log slope of cost = c dofs^p is p (exact data), only over 1e4..1.1e6 dofs."""
     from thermoflex_warp.bench import fit_exponent

@@ -124,8 +124,10 @@ def _split(total, steps):
             "solve_s": t.get("solve", 0.0), "rest_s": rest}
 
 
-def _step_timing(nx, ny, device, modes, steps, linear_solver):
-    """A coupled step (after one warm-up step: factorisations, kernel loads), split by the timers."""
+def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
+    """A coupled step (after one warm-up step: factorisations, kernel loads), split by the timers.
+    With ``profile`` (a directory), the timed steps also run under cProfile, written there as
+    ``step-<nx>x<ny>-<full|reduced>.prof`` and as the 30 largest own times in a ``.txt``."""
     from .simulation import Simulation
     case = _case(nx, ny, modes, linear_solver)
     t0 = time.perf_counter()
@@ -134,16 +136,36 @@ def _step_timing(nx, ny, device, modes, steps, linear_solver):
     setup = time.perf_counter() - t0
     sim.coupled.step(case.solver.dt, 1)
     timing.enable(device)
+    prof = None
+    if profile is not None:
+        import cProfile
+        prof = cProfile.Profile()
+        prof.enable()
     t0 = time.perf_counter()
     for k in range(steps):
         sim.coupled.step(case.solver.dt, k + 2)
     out = _split((time.perf_counter() - t0) / steps, steps)
     timing.disable()
+    if prof is not None:
+        prof.disable()
+        _write_profile(prof, profile, f"step-{nx}x{ny}-{'reduced' if modes else 'full'}")
     out["setup_s"] = setup
     out["passes"] = sim.coupled.last_outer
     if sim.krylov is not None:
         out["cg_iterations"] = sim.krylov.last_cg_iterations
     return out
+
+
+def _write_profile(prof, directory, name):
+    import io
+    import pstats
+    from pathlib import Path
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    prof.dump_stats(str(d / f"{name}.prof"))
+    text = io.StringIO()
+    pstats.Stats(prof, stream=text).sort_stats("tottime").print_stats(30)
+    (d / f"{name}.txt").write_text(text.getvalue())
 
 
 def _thermal_step_timing(nx, ny, device, steps, linear_solver):
@@ -176,12 +198,13 @@ def fit_exponent(rows, key, lo=1e4, hi=1.1e6):
 
 
 def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=None, steps=5, modes=20,
-          parts=PARTS, full_limit=None, output=None):
+          parts=PARTS, full_limit=None, output=None, profile=None):
     """The table's rows (one per mesh).  ``parts`` picks the measurements (PARTS); the full-model
     coupled step runs up to ``full_limit`` structural dofs, the reduced one (``modes`` per plate) and
     the thermal steps up to ``step_limit``; scikit-fem up to ``skfem_limit``.  With ``output`` (a
     path) the rows so far are written there as JSON after each mesh (atomically), so a run that is
-    killed keeps what it measured."""
+    killed keeps what it measured; with ``profile`` (a directory) the timed coupled steps are
+    profiled there (cProfile)."""
     device = resolve_device(device)
     cuda = device.startswith("cuda")
     ladder = sizes or (QUICK if quick else (GPU_LADDER if cuda else CPU_LADDER))
@@ -258,9 +281,9 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
                 for ls in ("direct", "krylov"):
                     row[f"thermal_step_{ls}_s"] = _thermal_step_timing(nx, ny, device, steps, ls)
             if "full" in parts and row["dofs"] <= full_limit:
-                row.update(_step_timing(nx, ny, device, 0, steps, solver))
+                row.update(_step_timing(nx, ny, device, 0, steps, solver, profile))
             if "reduced" in parts and row["dofs"] <= step_limit:
-                st = _step_timing(nx, ny, device, modes, steps, solver)
+                st = _step_timing(nx, ny, device, modes, steps, solver, profile)
                 row.update({f"{k}_reduced": v for k, v in st.items()})
             row["peak_mem_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
             row["peak_gpu_mem_mb"] = (wp.get_mempool_used_mem_high(device) / 2 ** 20

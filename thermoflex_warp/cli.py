@@ -73,6 +73,8 @@ def build_parser():
                     help="also write the rows as JSON to FILE after each mesh (kept if the run is killed)")
     bn.add_argument("--full-limit", type=float, default=None, metavar="DOFS",
                     help="largest mesh (structural dofs) for the full-model step (default 2.1e5 on CUDA, 5e4 on CPU)")
+    bn.add_argument("--profile", default=None, metavar="DIR",
+                    help="also profile the timed coupled steps (cProfile: DIR/step-<mesh>-<model>.prof and .txt)")
     sub.add_parser("cases", help="list the bundled cases")
     return ap
 
@@ -222,7 +224,7 @@ def cmd_bench(args):
         print(f"thermoflex: {what}", file=sys.stderr)
         return EXIT_BAD_INPUT
     rows = bench(args.device, quick=args.quick, sizes=sizes, modes=args.modes, steps=args.steps, parts=parts,
-                 full_limit=args.full_limit, output=args.output)
+                 full_limit=args.full_limit, output=args.output, profile=args.profile)
     if args.json:
         print(main_json(rows))
     else:
