@@ -168,6 +168,40 @@ def _write_profile(prof, directory, name):
     (d / f"{name}.txt").write_text(text.getvalue())
 
 
+def _graph_time(fn, device, batch):
+    """Seconds per call of ``fn`` (Warp launches only) with ``batch`` calls captured in one CUDA
+    graph and replayed: no Python launch cost, the kernels back to back."""
+    with wp.ScopedCapture(device) as cap:
+        for _ in range(batch):
+            fn()
+    return _median_time(lambda: wp.capture_launch(cap.graph), device, 5) / batch
+
+
+def _flux_timing(mesh, plate, env, envi, device, batch=20):
+    """The heating kernel on one mesh: one launch (``flux_s``), ``batch`` launches back to back with
+    one synchronisation (the launch latency overlaps the kernels), and on CUDA the same launches
+    as one graph beside a graph of copies moving the kernel's byte count (what a kernel of this
+    size can reach on this device).  Bandwidths from the bytes the kernel must move: connectivity
+    and slope field read, six fluxes per quadrature point written."""
+    heat = PlateHeating(mesh, plate, env, device)
+    slopes = wp.array(np.random.default_rng(0).normal(0, 1e-3, (mesh.n_nodes, 4)), dtype=wp.float64)
+    prm = heat.params(envi, np.eye(3), True)
+    nq = mesh.quadrature[0].shape[0]
+    nbytes = mesh.n_elements * (4 * 4 + nq * 6 * 8) + mesh.n_nodes * 4 * 8
+    row = {"flux_s": _median_time(lambda: heat.element_fluxes(prm, slopes), device, 10)}
+    row["flux_batch_s"] = _median_time(
+        lambda: [heat.element_fluxes(prm, slopes) for _ in range(batch)], device, 5) / batch
+    if device.startswith("cuda"):
+        row["flux_graph_s"] = _graph_time(lambda: heat.element_fluxes(prm, slopes), device, batch)
+        src = wp.zeros(nbytes // 16, dtype=wp.float64, device=device)      # half read, half written
+        dst = wp.zeros_like(src)
+        row["copy_same_bytes_gbps"] = 2 * src.size * 8 / _graph_time(lambda: wp.copy(dst, src), device, batch) / 1e9
+    for k in ("flux", "flux_batch", "flux_graph"):
+        if f"{k}_s" in row:
+            row[f"{k}_gbps"] = nbytes / row[f"{k}_s"] / 1e9
+    return row
+
+
 def _thermal_step_timing(nx, ny, device, steps, linear_solver):
     """Thermal-only steps at the structural dt (the heating and the T0/T1 Newton), for the
     Krylov-against-direct comparison on the same mesh and device."""
@@ -245,37 +279,7 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
                         pass
                 del fe, th
             if "flux" in parts:
-                heat = PlateHeating(mesh, plate, env, device)
-                slopes = wp.array(np.random.default_rng(0).normal(0, 1e-3, (mesh.n_nodes, 4)), dtype=wp.float64)
-                prm = heat.params(envi, np.eye(3), True)
-                row["flux_s"] = _median_time(lambda: heat.element_fluxes(prm, slopes), device, 10)
-                nq = mesh.quadrature[0].shape[0]
-                nbytes = mesh.n_elements * (4 * 4 + nq * 6 * 8) + mesh.n_nodes * 4 * 8
-                row["flux_gbps"] = nbytes / row["flux_s"] / 1e9
-                # 20 launches back to back, one synchronisation: the launch latency overlaps the
-                # kernels, so this is closer to the kernel body's own time on CUDA (same on the CPU)
-                batch = 20
-                row["flux_batch_s"] = _median_time(
-                    lambda: [heat.element_fluxes(prm, slopes) for _ in range(batch)], device, 5) / batch
-                row["flux_batch_gbps"] = nbytes / row["flux_batch_s"] / 1e9
-                if cuda:
-                    # the same 20 launches replayed as one CUDA graph: no Python launch cost at all,
-                    # the kernels' own time back to back
-                    with wp.ScopedCapture(device) as cap:
-                        for _ in range(batch):
-                            heat.element_fluxes(prm, slopes)
-                    row["flux_graph_s"] = _median_time(lambda: wp.capture_launch(cap.graph), device, 5) / batch
-                    row["flux_graph_gbps"] = nbytes / row["flux_graph_s"] / 1e9
-                    # a copy moving the same bytes (half read, half written), also as one graph:
-                    # the bandwidth a kernel of this size can reach on this device
-                    src = wp.zeros(nbytes // 16, dtype=wp.float64, device=device)
-                    dst = wp.zeros_like(src)
-                    with wp.ScopedCapture(device) as cap_copy:
-                        for _ in range(batch):
-                            wp.copy(dst, src)
-                    t_copy = _median_time(lambda: wp.capture_launch(cap_copy.graph), device, 5) / batch
-                    row["copy_same_bytes_gbps"] = 2 * src.size * 8 / t_copy / 1e9
-                    del src, dst
+                row.update(_flux_timing(mesh, plate, env, envi, device))
                 row["copy_gbps"] = copy
             if "thermal" in parts and row["dofs"] <= step_limit:
                 for ls in ("direct", "krylov"):
