@@ -178,3 +178,20 @@ def test_controlled_attitude_converges_to_the_target_with_flexible_plates():
     err = res["attitude_error_deg"]
     assert err[0] == pytest.approx(5.0, rel=1e-6)
     assert err[-1] < 0.5 and np.all(np.diff(err) < 1e-6)
+
+
+def test_bending_membrane_groups_of_two_plates_do_not_couple():
+    """Structure.bending_membrane_groups (per-plate PlateFE.free_groups shifted by the plate offsets)
+    partitions the free dofs of a two-plate full model into w-type and u/v dofs that K_ff and M_ff do
+    not couple (flat plates: exact zeros), and is None for the reduced model."""
+    from thermoflex_warp.config import Case
+    d = load_case("leo-solar-array").override({"plate.0.mesh": [4, 2]}).to_dict()
+    d["plate"].append(dict(d["plate"][0], root=[-0.6, 0.0, 0.0], span_axis=[-1.0, 0.0, 0.0], length=1.5,
+                           mesh=[3, 2]))
+    st = Structure(Case.from_dict(d))
+    b, m = st.bending_membrane_groups()
+    assert len(st.bodies) == 2
+    assert np.array_equal(np.sort(np.concatenate([b, m])), np.arange(st.nf))
+    for A in (st.K_ff, st.M_ff):
+        assert A[b][:, m].count_nonzero() == 0 and A[b][:, b].count_nonzero() > 0 and A[m][:, m].count_nonzero() > 0
+    assert Structure(Case.from_dict(d).override({"structure.modes": 3})).bending_membrane_groups() is None

@@ -129,6 +129,12 @@ class PlateFE:
         kp.launch_membrane_resultants(self.conn, self._U, NT, self.qp, self.qw, self.props, self._N, self.device)
         return self._N
 
+    def free_groups(self):
+        """(bending, membrane) positions among the free dofs: w and its slopes (direction 2) and u, v.
+        K, M and Kg of a flat plate do not couple the two groups."""
+        dirs = self.direction[self.free]
+        return np.flatnonzero(dirs == 2), np.flatnonzero(dirs != 2)
+
     def clamped_modes(self, count=6):
         """Natural frequencies [Hz] and mode shapes (full numbering, M-orthonormal) of the plate clamped
         at its root, the ``count`` lowest.
@@ -145,8 +151,7 @@ class PlateFE:
             lam, vec = eigh(K.toarray(), M.toarray())
             lam, vec = lam[:k], vec[:, :k]
         else:
-            dirs = self.direction[self.free]
-            b, m = np.flatnonzero(dirs == 2), np.flatnonzero(dirs != 2)
+            b, m = self.free_groups()
             if K[b][:, m].count_nonzero() or M[b][:, m].count_nonzero():
                 lam, vec = _lowest_modes(K, M, k)           # coupled (not reached for these elements)
             else:

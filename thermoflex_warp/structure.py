@@ -38,9 +38,8 @@ class PlateStiffening:
     def __init__(self, body: FlexiblePlate):
         fe = body.fe
         self.body = body
-        free = fe.free
-        dirs = fe.direction[free]
-        self.mem = np.flatnonzero(dirs != 2)           # membrane dofs among the free ones
+        dirs = fe.direction[fe.free]
+        self.mem = fe.free_groups()[1]                 # membrane dofs among the free ones
         Kmm = body.K[self.mem][:, self.mem].tocsc()
         self.lu = linalg.factorize(Kmm)
         loads = []
@@ -180,8 +179,8 @@ class Structure:
         model, which its K, M and Kg do not couple (flat plates); None for the reduced model."""
         if self.n_modes != 0:
             return None
-        dirs = np.concatenate([b.fe.direction[b.fe.free] for b in self.bodies])
-        return [np.flatnonzero(dirs == 2), np.flatnonzero(dirs != 2)]
+        groups = [b.fe.free_groups() for b in self.bodies]
+        return [np.concatenate([off + g[k] for off, g in zip(self.offsets, groups)]) for k in range(2)]
 
     def split(self, q):
         return [q[self.offsets[i]:self.offsets[i + 1]] for i in range(len(self.bodies))]
