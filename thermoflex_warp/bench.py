@@ -130,11 +130,15 @@ def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
     ``step-<nx>x<ny>-<full|reduced>.prof`` and as the 30 largest own times in a ``.txt``."""
     from .simulation import Simulation
     case = _case(nx, ny, modes, linear_solver)
+    label = f"{nx}x{ny} {'reduced' if modes else 'full'}"
     t0 = time.perf_counter()
     sim = Simulation(case, device=device)
     sim.prepare()
     setup = time.perf_counter() - t0
+    _stage(f"{label}: setup {setup:.1f} s")
+    t0 = time.perf_counter()
     sim.coupled.step(case.solver.dt, 1)
+    _stage(f"{label}: warm-up step {time.perf_counter() - t0:.1f} s")
     timing.enable(device)
     prof = None
     if profile is not None:
@@ -154,6 +158,13 @@ def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
     if sim.krylov is not None:
         out["cg_iterations"] = sim.krylov.last_cg_iterations
     return out
+
+
+def _stage(text):
+    """One line on stderr per finished stage of a long row, so that a run killed at a time limit
+    still says how far it got (the JSON rows are written per mesh)."""
+    import sys
+    print(f"[bench] {text}", file=sys.stderr, flush=True)
 
 
 def _write_profile(prof, directory, name):
