@@ -80,3 +80,27 @@ def test_full_model_departs_when_slopes_matter():
     d_full = np.max(np.abs(full["tip_flux_solar"] - rigid["tip_flux_solar"]))
     d_att = np.max(np.abs(rigid["tip_flux_solar"] - unc["tip_flux_solar"]))
     assert d_full > 1e-6 and d_full > 10 * d_att
+
+
+def test_later_passes_start_the_thermal_newton_from_the_previous_pass():
+    """coupled.CoupledStep: pass k > 1 of a step gives the thermal Newton the V_{n+1} of pass k - 1
+    as its start (the fixed point is the same; Newton's tolerance decides the result), and the
+    first pass starts from V_n. With the full model's feedback the step takes several passes, and
+    the later ones then need a single thermal Newton iteration."""
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [4, 2], "coupling.model": "full",
+                                                  "attitude.angular_velocity": [0.0, 0.03, 0.01]})
+    sim = Simulation(case)
+    sim.prepare()
+    calls, inner = [], sim.thermal_step
+
+    def spy(T, V, t, dt, fluxes_at, step_index=None, V_guess=None):
+        out = inner(T, V, t, dt, fluxes_at, step_index=step_index, V_guess=V_guess)
+        calls.append((V_guess, out[1], out[2]))
+        return out
+    sim.thermal_step = spy
+    sim.coupled.step(case.solver.dt, 1)
+    assert len(calls) >= 2
+    assert calls[0][0] is None
+    for (_, V_prev, _), (guess, _, iters) in zip(calls, calls[1:]):
+        assert guess is V_prev
+        assert iters == 1

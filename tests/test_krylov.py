@@ -44,6 +44,28 @@ def test_krylov_step_equals_direct_step(device, dt):
     assert np.max(np.abs(Tk - T)) > 1e3 * TOL * ref          # the steps did move the temperatures
 
 
+def test_newton_from_the_previous_pass_takes_one_iteration(device):
+    """A later staggered pass starts the thermal Newton from the previous pass's V_{n+1}
+    (coupled.py). From a converged V_{n+1} of the same step, Newton's first correction is below
+    the tolerance: one iteration, and the same step to the bound above (10 tol ref), for the
+    direct and the Krylov step alike; from V_n (no guess) the same step takes more."""
+    sim = _thermal_sim(device)
+    kr = KrylovThermalStepper(sim.thermal, sim.integrator, sim.device)
+    fl = sim._fluxes_factory()
+    res = lambda T, t: sim.thermal.residual_tangent(T, fl(t))
+    T, V, t, dt = sim.T, sim.V, 25.0, 10.0
+    Td, Vd, itd = sim.integrator.step(T, V, t, dt, sim.thermal.C, res, sim._scale, tol=TOL)
+    Td2, _, itd2 = sim.integrator.step(T, V, t, dt, sim.thermal.C, res, sim._scale, tol=TOL, V_guess=Vd)
+    Tk, Vk, itk = kr.step(T, V, t, dt, fl, tol=TOL)
+    Tk2, _, itk2 = kr.step(T, V, t, dt, fl, tol=TOL, V_guess=Vk)        # found on the device (identity)
+    Tk3, _, itk3 = kr.step(T, V, t, dt, fl, tol=TOL, V_guess=np.array(Vd))  # uploaded from the host
+    ref = np.max(np.abs(sim._scale * Td))
+    assert itd > 1 and itk > 1
+    assert itd2 == 1 and itk2 == 1 and itk3 == 1
+    for other in (Td2, Tk, Tk2, Tk3):
+        assert np.max(np.abs(sim._scale * (Td - other))) <= 10 * TOL * ref
+
+
 def test_krylov_newton_matrix_is_spd_and_cg_solves_it(device):
     """CG needs an SPD matrix: alpha_m C + alpha_f gamma dt (K + J_rad) is symmetric and its
     smallest eigenvalue positive (J_rad: 2x2 point blocks [[d00, d01], [d01, d11]] with

@@ -83,12 +83,15 @@ class CoupledStep:
         t_mid = s.t + self.w_mid * h
         scale = sim._scale
         tol = float(sim.case.solver.tolerance)
-        trial, T1_prev, q1_prev, A1_prev = None, None, None, None
+        trial, T1_prev, q1_prev, A1_prev, V1 = None, None, None, None, None
         it_total = 0
         for outer in range(1, self.max_outer + 1):
             A_mid, q_mid = self._mid(s, trial, h)
             fluxes, _, _ = self.fluxes(t_mid, A_mid, q_mid)
-            T1, V1, it_t = sim.thermal_step(T_n, V_n, s.t, h, lambda t, f=fluxes: f, step_index=step_index)
+            # a later pass starts the thermal Newton from the previous pass's V_{n+1}: the fluxes
+            # moved only with the structure's small update, so it converges in about one iteration
+            T1, V1, it_t = sim.thermal_step(T_n, V_n, s.t, h, lambda t, f=fluxes: f, step_index=step_index,
+                                            V_guess=V1)
             if sim.krylov is not None:              # T_mid on the device, next to T_n and T_{n+1}
                 f_T, Kg_T = self.thermal_loads(sim.krylov.midpoint(self.w_mid))
             else:

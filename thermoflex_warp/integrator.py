@@ -58,8 +58,11 @@ class FirstOrderAlpha:
         """Consistent initial rate: C V_0 = -F(T_0, t_0)."""
         return linalg.solve(C, -F0)
 
-    def step(self, T, V, t, dt, C, residual, scale, tol=1e-8, max_iter=30, step_index=None, cache=None):
+    def step(self, T, V, t, dt, C, residual, scale, tol=1e-8, max_iter=30, step_index=None, cache=None,
+             V_guess=None):
         """One step.  ``residual(T_af, t_af) -> (F, dF/dT)``.  ``scale`` turns dof changes into kelvin.
+        Newton starts from ``V_guess`` (e.g. the previous staggered pass's V_{n+1} of the same step),
+        else from V_n (constant rate); the converged step is the same to the tolerance.
 
         Converged when max|scale * dT_{n+1}| <= tol * max(max|scale*T|, 1 K).  Returns
         (T_{n+1}, V_{n+1}, iterations).
@@ -77,15 +80,16 @@ class FirstOrderAlpha:
             kept = cache["lu"]
         if kept is not None:
             try:
-                return self._newton(T, V, t, dt, C, residual, scale, tol, max_iter, step_index, cache, kept)
+                return self._newton(T, V, t, dt, C, residual, scale, tol, max_iter, step_index, cache, kept,
+                                    V_guess)
             except ConvergenceError:
                 cache.pop("lu", None)          # as plain Newton would start: retry with a fresh factor
-        return self._newton(T, V, t, dt, C, residual, scale, tol, max_iter, step_index, cache, None)
+        return self._newton(T, V, t, dt, C, residual, scale, tol, max_iter, step_index, cache, None, V_guess)
 
-    def _newton(self, T, V, t, dt, C, residual, scale, tol, max_iter, step_index, cache, lu):
+    def _newton(self, T, V, t, dt, C, residual, scale, tol, max_iter, step_index, cache, lu, V_guess=None):
         am, af, g = self.alpha_m, self.alpha_f, self.gamma
         t_af = t + af * dt
-        V1 = V.copy()
+        V1 = np.array(V if V_guess is None else V_guess, dtype=float)
         ref = max(float(np.max(np.abs(scale * T))), 1.0)
         last = np.inf
         for it in range(1, max_iter + 1):

@@ -171,11 +171,13 @@ class Simulation:
         fluxes_at = self._fluxes_at = self._fluxes_factory()
         return lambda T, t: self.thermal.residual_tangent(T, fluxes_at(t))
 
-    def thermal_step(self, T, V, t, dt, fluxes_at, step_index=None):
+    def thermal_step(self, T, V, t, dt, fluxes_at, step_index=None, V_guess=None):
         """One generalised-alpha thermal step from (T, V) at t [s]; ``fluxes_at(t)`` gives the device
-        fluxes.  Direct (SuperLU on the host) or device Krylov, as solver.linear_solver says."""
+        fluxes.  Direct (SuperLU on the host) or device Krylov, as solver.linear_solver says.
+        ``V_guess``: Newton's starting V_{n+1} (default V_n)."""
         sol = self.case.solver
-        kw = dict(tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=step_index)
+        kw = dict(tol=float(sol.tolerance), max_iter=int(sol.max_iterations), step_index=step_index,
+                  V_guess=V_guess)
         if self.krylov is not None:
             with wp.ScopedDevice(self.device):
                 return self.krylov.step(T, V, t, dt, fluxes_at, **kw)

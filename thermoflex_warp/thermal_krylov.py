@@ -75,8 +75,13 @@ class KrylovThermalStepper:
             self.change = wp.zeros(1, **d)
             self.bad = wp.zeros(1, dtype=wp.int32, device=device)
             self.M = wpl.LinearOperator((n, n), wp.float64, wp.get_device(device), self._jacobi)
+            # on CUDA with conditional graph nodes the whole CG loop is one graph whose convergence
+            # test runs on the device (it stops at the first converged iteration, no host round
+            # trips); elsewhere the host checks the residual every 10 iterations
+            dev = wp.get_device(device)
+            self.device_loop = bool(dev.is_cuda and wp.is_conditional_graph_supported())
             self.cg = wpl.cg(self.A, self.b, self.dV, tol=self.rtol, atol=1e-300, maxiter=max_cg or max(n, 50),
-                             M=self.M, check_every=10, run=False)
+                             M=self.M, check_every=0 if self.device_loop else 10, run=False)
         self._src, self._res = [None, None], [None, None]
         self.last_cg_iterations = 0
 
@@ -124,15 +129,21 @@ class KrylovThermalStepper:
         return self.T_mid
 
     # ---------------------------------------------------------------- the step
-    def step(self, T, V, t, dt, fluxes_at, scale=None, tol=1e-8, max_iter=30, step_index=None):
+    def step(self, T, V, t, dt, fluxes_at, scale=None, tol=1e-8, max_iter=30, step_index=None, V_guess=None):
         """One step from host (T_n, V_n); ``fluxes_at(t_af)`` gives the device fluxes.  Returns
-        (T_{n+1}, V_{n+1}, iterations) as host arrays (also kept on the device for the next step)."""
+        (T_{n+1}, V_{n+1}, iterations) as host arrays (also kept on the device for the next step).
+        Newton starts from ``V_guess`` (host; the last result's V is found on the device), else V_n."""
         ig = self.integrator
         am, af, g = ig.alpha_m, ig.alpha_f, ig.gamma
         dev, n = self.device, self.n
         t_af = t + af * dt
         self._load(T, V)
-        wp.copy(self.V1, self.V_n)
+        if V_guess is None:
+            wp.copy(self.V1, self.V_n)
+        elif V_guess is self._res[1]:
+            wp.copy(self.V1, self.V_res)
+        else:
+            self.V1.assign(np.ascontiguousarray(V_guess, dtype=np.float64))
         fluxes = fluxes_at(t_af)
         self.change.zero_()
         wp.launch(kv.abs_max_kernel, dim=n, inputs=[self.T_n, self.scale, self.change], device=dev)
@@ -154,11 +165,12 @@ class KrylovThermalStepper:
                           device=dev)
                 self.dV.zero_()
                 cg_it, _, _ = self.cg()
-                cg_total += int(cg_it)
                 self.change.zero_()
                 wp.launch(kv.update_change_kernel, dim=n,
                           inputs=[self.V1, self.dV, self.scale, g * dt, self.change, self.bad], device=dev)
                 change, bad = float(self.change.numpy()[0]), int(self.bad.numpy()[0])
+                # the device loop returns its iteration count as a device array (read after the sync above)
+                cg_total += int(cg_it.numpy()[0]) if isinstance(cg_it, wp.array) else int(cg_it)
             if bad:
                 raise ConvergenceError(
                     f"thermal residual is not finite at t = {t_af:.6g} s (step {step_index})",
