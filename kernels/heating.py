@@ -81,6 +81,37 @@ def earth_view_factor(cos_g: wp.float64, H: wp.float64) -> wp.float64:
 
 
 @wp.func
+def face_pair_view_factors(cos_g: wp.float64, H: wp.float64) -> wp.vec2d:
+    """(F(cos g), F(-cos g)): the view factors of a face and of its back face, sharing the work.
+
+    With q and L as in :func:`earth_view_factor` (q depends on cos^2 g only) and, for q >= 0,
+    atan2(q, L c) = pi - atan2(q, -L c), both faces' partial-regime values come from one square
+    root and two atan2 instead of two and four:
+    F(-c) = [atan2(q, L) + (-c (pi - atan2(q, -L c)) - L q) / H^2] / pi.  If one face sees the
+    whole Earth (c >= 1/H or c <= -1/H) the other sees none of it.
+    """
+    one = wp.float64(1.0)
+    zero = wp.float64(0.0)
+    c = clip(cos_g, -one, one)
+    invH = one / H
+    invH2 = invH * invH
+    if c >= invH:
+        return wp.vec2d(c * invH2, zero)
+    if c <= -invH:
+        return wp.vec2d(zero, -c * invH2)
+    L = wp.sqrt(wp.max(H * H - one, zero))
+    q = wp.sqrt(wp.max(one - H * H * c * c, zero))
+    pi = wp.float64(3.141592653589793)
+    inv_pi = wp.float64(0.3183098861837907)      # 1 / pi
+    a = wp.atan2(q, L)
+    b = wp.atan2(q, -L * c)
+    Lq = L * q
+    f_top = (a + (c * b - Lq) * invH2) * inv_pi
+    f_back = (a + (-c * (pi - b) - Lq) * invH2) * inv_pi
+    return wp.vec2d(wp.max(f_top, zero), wp.max(f_back, zero))
+
+
+@wp.func
 def face_fluxes(n: wp.vec3d, p: HeatingParams) -> wp.spatial_vectord:
     """The six absorbed fluxes for an inertial unit normal n of the top face."""
     zero = wp.float64(0.0)
@@ -90,8 +121,9 @@ def face_fluxes(n: wp.vec3d, p: HeatingParams) -> wp.spatial_vectord:
     sun_lit = p.solar_flux * p.f_sun
     sol_t = p.alpha_top * (one - p.eta_top) * sun_lit * wp.max(ns, zero)
     sol_b = p.alpha_bottom * (one - p.eta_bottom) * sun_lit * wp.max(-ns, zero)
-    f_t = earth_view_factor(nd, p.H)
-    f_b = earth_view_factor(-nd, p.H)
+    F = face_pair_view_factors(nd, p.H)
+    f_t = F[0]
+    f_b = F[1]
     alb = p.albedo_flux * p.albedo_factor
     alb_t = p.alpha_top * (one - p.eta_top) * alb * f_t
     alb_b = p.alpha_bottom * (one - p.eta_bottom) * alb * f_b
@@ -161,6 +193,14 @@ def view_factor_kernel(cos_g: wp.array(dtype=wp.float64), H: wp.float64, out: wp
     out[i] = earth_view_factor(cos_g[i], H)
 
 
+@wp.kernel
+def pair_view_factor_kernel(cos_g: wp.array(dtype=wp.float64), H: wp.float64, out: wp.array2d(dtype=wp.float64)):
+    i = wp.tid()
+    F = face_pair_view_factors(cos_g[i], H)
+    out[i, 0] = F[0]
+    out[i, 1] = F[1]
+
+
 def make_params(**kw) -> HeatingParams:
     """Build a :class:`HeatingParams` from keyword values (numpy / float)."""
     p = HeatingParams()
@@ -189,4 +229,12 @@ def view_factor(cos_g, H, device="cpu"):
     c = wp.array(np.ascontiguousarray(cos_g, dtype=np.float64), dtype=wp.float64, device=device)
     out = wp.zeros(c.shape[0], dtype=wp.float64, device=device)
     wp.launch(view_factor_kernel, dim=c.shape[0], inputs=[c, float(H), out], device=device)
+    return out.numpy()
+
+
+def pair_view_factors(cos_g, H, device="cpu"):
+    """The kernel's (F(c), F(-c)) per entry, as the heating kernel evaluates a face and its back."""
+    c = wp.array(np.ascontiguousarray(cos_g, dtype=np.float64), dtype=wp.float64, device=device)
+    out = wp.zeros((c.shape[0], 2), dtype=wp.float64, device=device)
+    wp.launch(pair_view_factor_kernel, dim=c.shape[0], inputs=[c, float(H), out], device=device)
     return out.numpy()

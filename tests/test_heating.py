@@ -5,7 +5,7 @@ import warp as wp
 
 from thermoflex_warp.attitude import rotvec_to_matrix
 from thermoflex_warp.heating import PlateHeating, heating_view
-from thermoflex_warp.kernels.heating import view_factor
+from thermoflex_warp.kernels.heating import pair_view_factors, view_factor
 from thermoflex_warp.mesh import PlateMesh
 from thermoflex_warp.orbit import Environment, earth_view_factor
 from types import SimpleNamespace as NS
@@ -79,6 +79,22 @@ def test_kernel_view_factor_matches_numpy(device):
     for alt in (300e3, 500e3, 2000e3, 35786e3):
         H = (6371e3 + alt) / 6371e3
         np.testing.assert_allclose(view_factor(np.cos(g), H, device), earth_view_factor(alt, g), rtol=1e-12, atol=1e-15)
+
+
+def test_kernel_face_pair_view_factors_match_numpy(device):
+    """The heating kernel's shared evaluation of a face and its back face, (F(gamma), F(pi - gamma))
+    through atan2(q, L c) = pi - atan2(q, -L c), equals orbit.earth_view_factor for both faces over
+    all regimes and on both sides of the limits cos(gamma) = +-1/H (the identity is exact; round-off
+    of pi and of the sums allows a few 1e-16 relative)."""
+    g = np.linspace(0.0, np.pi, 4001)
+    for alt in (300e3, 500e3, 2000e3, 35786e3):
+        H = (6371e3 + alt) / 6371e3
+        lim = np.arccos(1.0 / H)
+        gs = np.concatenate([g, lim + np.array([-1e-9, -1e-13, 0.0, 1e-13, 1e-9]),
+                             np.pi - lim + np.array([-1e-9, -1e-13, 0.0, 1e-13, 1e-9])])
+        F = pair_view_factors(np.cos(gs), H, device)
+        np.testing.assert_allclose(F[:, 0], earth_view_factor(alt, gs), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(F[:, 1], earth_view_factor(alt, np.pi - gs), rtol=1e-12, atol=1e-15)
 
 
 def test_electrical_efficiency_on_cell_face(device):
