@@ -38,6 +38,8 @@ class HeatingParams:
     f_sun: wp.float64     # illuminated fraction of the solar disc [-]
     albedo_factor: wp.float64  # max(r_hat . s, 0) [-]
     H: wp.float64         # (R_E + alt) / R_E [-]
+    inv_H2: wp.float64    # 1 / H^2 (set by make_params: no division per point)
+    L: wp.float64         # sqrt(H^2 - 1)
     solar_flux: wp.float64  # S [W/m^2], zero when the solar flux is switched off
     albedo_flux: wp.float64  # A_E S [W/m^2], zero when albedo is off
     ir_flux: wp.float64   # J_E [W/m^2], zero when Earth IR is off
@@ -48,6 +50,8 @@ class HeatingParams:
     eta_top: wp.float64   # electrical share of absorbed sunlight, top face
     eta_bottom: wp.float64
     deformed: int         # 1: deformed normal (full model), 0: undeformed
+    inv_a: wp.float64     # 1 / element length along x [1/m] (set at launch)
+    inv_b: wp.float64     # 1 / element width along y [1/m]
 
 
 @wp.func
@@ -81,26 +85,27 @@ def earth_view_factor(cos_g: wp.float64, H: wp.float64) -> wp.float64:
 
 
 @wp.func
-def face_pair_view_factors(cos_g: wp.float64, H: wp.float64) -> wp.vec2d:
+def face_pair_view_factors(cos_g: wp.float64, H: wp.float64, inv_H2: wp.float64, L: wp.float64) -> wp.vec2d:
     """(F(cos g), F(-cos g)): the view factors of a face and of its back face, sharing the work.
 
     With q and L as in :func:`earth_view_factor` (q depends on cos^2 g only) and, for q >= 0,
     atan2(q, L c) = pi - atan2(q, -L c), both faces' partial-regime values come from one square
     root and two atan2 instead of two and four:
     F(-c) = [atan2(q, L) + (-c (pi - atan2(q, -L c)) - L q) / H^2] / pi.  If one face sees the
-    whole Earth (c >= 1/H or c <= -1/H) the other sees none of it.
+    whole Earth (c >= 1/H or c <= -1/H) the other sees none of it.  ``inv_H2`` = 1/H^2 and
+    L = sqrt(H^2 - 1) come per launch (HeatingParams), not per point; the regime test
+    H c >= 1 is c >= 1/H without a division.
     """
     one = wp.float64(1.0)
     zero = wp.float64(0.0)
     c = clip(cos_g, -one, one)
-    invH = one / H
-    invH2 = invH * invH
-    if c >= invH:
+    invH2 = inv_H2
+    Hc = H * c
+    if Hc >= one:
         return wp.vec2d(c * invH2, zero)
-    if c <= -invH:
+    if Hc <= -one:
         return wp.vec2d(zero, -c * invH2)
-    L = wp.sqrt(wp.max(H * H - one, zero))
-    q = wp.sqrt(wp.max(one - H * H * c * c, zero))
+    q = wp.sqrt(wp.max(one - Hc * Hc, zero))
     pi = wp.float64(3.141592653589793)
     inv_pi = wp.float64(0.3183098861837907)      # 1 / pi
     a = wp.atan2(q, L)
@@ -121,7 +126,7 @@ def face_fluxes(n: wp.vec3d, p: HeatingParams) -> wp.spatial_vectord:
     sun_lit = p.solar_flux * p.f_sun
     sol_t = p.alpha_top * (one - p.eta_top) * sun_lit * wp.max(ns, zero)
     sol_b = p.alpha_bottom * (one - p.eta_bottom) * sun_lit * wp.max(-ns, zero)
-    F = face_pair_view_factors(nd, p.H)
+    F = face_pair_view_factors(nd, p.H, p.inv_H2, p.L)
     f_t = F[0]
     f_b = F[1]
     alb = p.albedo_flux * p.albedo_factor
@@ -137,10 +142,14 @@ def local_normal(
     wdofs: wp.array2d(dtype=wp.float64), n0: int, n1: int, n2: int, n3: int,
     s: wp.float64, t: wp.float64, a: wp.float64, b: wp.float64, p: HeatingParams,
 ) -> wp.vec3d:
-    nP = wp.vec3d(wp.float64(0.0), wp.float64(0.0), wp.float64(1.0))
+    one = wp.float64(1.0)
+    nP = wp.vec3d(wp.float64(0.0), wp.float64(0.0), one)
     if p.deformed != 0:
-        g = shape.bfs_slopes(wdofs, n0, n1, n2, n3, s, t, a, b)
-        nP = wp.normalize(wp.vec3d(-g[0], -g[1], wp.float64(1.0)))
+        g = shape.bfs_slope_sums(wdofs, n0, n1, n2, n3, s, t, a, b)
+        gx = g[0] * p.inv_a
+        gy = g[1] * p.inv_b
+        inv_len = one / wp.sqrt(one + gx * gx + gy * gy)     # one division for the unit normal
+        nP = wp.vec3d(-gx * inv_len, -gy * inv_len, inv_len)
     return p.R * nP
 
 
@@ -196,7 +205,7 @@ def view_factor_kernel(cos_g: wp.array(dtype=wp.float64), H: wp.float64, out: wp
 @wp.kernel
 def pair_view_factor_kernel(cos_g: wp.array(dtype=wp.float64), H: wp.float64, out: wp.array2d(dtype=wp.float64)):
     i = wp.tid()
-    F = face_pair_view_factors(cos_g[i], H)
+    F = face_pair_view_factors(cos_g[i], H, wp.float64(1.0) / (H * H), wp.sqrt(wp.max(H * H - wp.float64(1.0), wp.float64(0.0))))
     out[i, 0] = F[0]
     out[i, 1] = F[1]
 
@@ -211,17 +220,25 @@ def make_params(**kw) -> HeatingParams:
                  "alpha_top", "alpha_bottom", "eps_top", "eps_bottom", "eta_top", "eta_bottom"):
         setattr(p, name, float(kw[name]))
     p.deformed = int(kw.get("deformed", 0))
+    p.inv_H2 = 1.0 / (p.H * p.H)
+    p.L = float(np.sqrt(max(p.H * p.H - 1.0, 0.0)))
+    p.inv_a = p.inv_b = 0.0
     return p
+
+
+def _with_element_size(params, a, b):
+    params.inv_a, params.inv_b = 1.0 / float(a), 1.0 / float(b)
+    return params
 
 
 def launch_element_fluxes(conn, qp, wdofs, a, b, params, out, device):
     wp.launch(element_fluxes_kernel, dim=conn.shape[0],
-              inputs=[conn, qp, wdofs, float(a), float(b), params, out], device=device)
+              inputs=[conn, qp, wdofs, float(a), float(b), _with_element_size(params, a, b), out], device=device)
 
 
 def launch_point_fluxes(conn, elem, st, wdofs, a, b, params, out, device):
     wp.launch(point_fluxes_kernel, dim=elem.shape[0],
-              inputs=[conn, elem, st, wdofs, float(a), float(b), params, out], device=device)
+              inputs=[conn, elem, st, wdofs, float(a), float(b), _with_element_size(params, a, b), out], device=device)
 
 
 def view_factor(cos_g, H, device="cpu"):

@@ -100,12 +100,12 @@ def hermite_dss(s: wp.float64, a: wp.float64, i: int, d: int) -> wp.float64:
 
 
 @wp.func
-def bfs_slopes(
+def bfs_slope_sums(
     wdofs: wp.array2d(dtype=wp.float64),
     n0: int, n1: int, n2: int, n3: int,
     s: wp.float64, t: wp.float64, a: wp.float64, b: wp.float64,
 ) -> wp.vec2d:
-    """(w_x, w_y) at (s, t) of the BFS field with nodal dofs wdofs[node, (w, w_x, w_y, w_xy)]."""
+    """(a w_x, b w_y) at (s, t): the reference-coordinate derivatives (w_s, w_t) of the BFS field."""
     wx = wp.float64(0.0)
     wy = wp.float64(0.0)
     for k in range(4):
@@ -124,7 +124,18 @@ def bfs_slopes(
             q = wdofs[node, d]
             wx += hermite_ds(s, a, ix, dx) * hermite(t, b, iy, dy) * q
             wy += hermite(s, a, ix, dx) * hermite_ds(t, b, iy, dy) * q
-    return wp.vec2d(wx / a, wy / b)             # one division each (float64 division is costly on GPUs)
+    return wp.vec2d(wx, wy)
+
+
+@wp.func
+def bfs_slopes(
+    wdofs: wp.array2d(dtype=wp.float64),
+    n0: int, n1: int, n2: int, n3: int,
+    s: wp.float64, t: wp.float64, a: wp.float64, b: wp.float64,
+) -> wp.vec2d:
+    """(w_x, w_y) at (s, t) of the BFS field with nodal dofs wdofs[node, (w, w_x, w_y, w_xy)]."""
+    g = bfs_slope_sums(wdofs, n0, n1, n2, n3, s, t, a, b)
+    return wp.vec2d(g[0] / a, g[1] / b)         # one division each (float64 division is costly on GPUs)
 
 
 @wp.func
