@@ -59,7 +59,6 @@ class FlexiblePlate:
             self.B0[i, 1] += ym[i]
         self.M = fe.reduce(fe.M).tocsr()
         self.K = fe.reduce(fe.K).tocsr()
-        self.S_all = sp.vstack([self.S[i][j] for i in range(3) for j in range(3)], format="csr")  # (9 nf, nf)
         L, W = float(length), float(width)
         self.mass = fe.mass
         self.s0 = self.mass * np.array([0.5 * L, 0.0, 0.0])
@@ -70,7 +69,12 @@ class FlexiblePlate:
     # ------------------------------------------------------------------ invariants at q
     def B(self, q):
         """B_ij(q), shape (3, 3, nf)."""
-        return self.B0 + (self.S_all @ q).reshape(3, 3, self.nf)
+        out = self.B0.copy()
+        for i in range(3):                 # S_ij q block by block (no stacked copy of the nine S_ij)
+            for j in range(3):
+                if self.S[i][j].nnz:
+                    out[i, j] += self.S[i][j] @ q
+        return out
 
     def first_moment(self, q):
         """int rho u_bar [kg m], hub axes."""
@@ -161,7 +165,6 @@ class ReducedPlate(FlexiblePlate):
         self.S = [[sp.csr_matrix(Phi.T @ (full.S[i][j] @ Phi)) for j in range(3)] for i in range(3)]
         from .assembly import PatternStack
         self.S_stack = PatternStack([self.S[i][j] for i in range(3) for j in range(3)])
-        self.S_all = sp.vstack([self.S[i][j] for i in range(3) for j in range(3)], format="csr")
         self.Sbar = full.Sbar @ Phi
         self.B0 = full.B0 @ Phi
         self.M = sp.csr_matrix(Phi.T @ (full.M @ Phi))

@@ -169,8 +169,11 @@ class Structure:
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.nf = int(self.offsets[-1])
         self.mass = self.hub_mass + sum(b.mass for b in self.bodies)
-        self.M_ff = sp.block_diag([b.M for b in self.bodies], format="csr")
-        self.K_ff = sp.block_diag([b.K for b in self.bodies], format="csr")
+        if len(self.bodies) == 1:                  # one plate: its matrices themselves, not copies
+            self.M_ff, self.K_ff = self.bodies[0].M, self.bodies[0].K
+        else:
+            self.M_ff = sp.block_diag([b.M for b in self.bodies], format="csr")
+            self.K_ff = sp.block_diag([b.K for b in self.bodies], format="csr")
         d = case.damping
         self.D_ff = (float(d.rayleigh_mass) * self.M_ff + float(d.rayleigh_stiffness) * self.K_ff).tocsr()
 
