@@ -14,8 +14,10 @@ so CG converges in a few tens of iterations independently of the mesh size (docs
 
 The linear tolerance ``rtol`` (relative to the right-hand side) is far below the Newton
 tolerance, so the converged step equals the direct (SuperLU) step to the Newton tolerance; the
-parity test bounds the difference.  Per Newton iteration only two scalars cross to the host
-(the correction's size and a non-finite flag); the step's result is copied to the host once.
+parity test bounds the difference.  Per Newton iteration only three scalars cross to the host
+(the correction's size, a non-finite flag and the CG iteration count); the step's result is
+copied to the host once.  On CUDA with conditional graph nodes the CG loop is one graph with its
+convergence test on the device (``check_every = 0``); elsewhere the host tests every 10 iterations.
 """
 import numpy as np
 import warp as wp
