@@ -38,8 +38,8 @@ class HeatingParams:
     f_sun: wp.float64     # illuminated fraction of the solar disc [-]
     albedo_factor: wp.float64  # max(r_hat . s, 0) [-]
     H: wp.float64         # (R_E + alt) / R_E [-]
-    inv_H2: wp.float64    # 1 / H^2 (set by make_params: no division per point)
-    L: wp.float64         # sqrt(H^2 - 1)
+    inv_H2: wp.float64    # 1 / H^2, from H by make_params (no division per point)
+    L: wp.float64         # sqrt(H^2 - 1), from H by make_params
     solar_flux: wp.float64  # S [W/m^2], zero when the solar flux is switched off
     albedo_flux: wp.float64  # A_E S [W/m^2], zero when albedo is off
     ir_flux: wp.float64   # J_E [W/m^2], zero when Earth IR is off
@@ -50,8 +50,6 @@ class HeatingParams:
     eta_top: wp.float64   # electrical share of absorbed sunlight, top face
     eta_bottom: wp.float64
     deformed: int         # 1: deformed normal (full model), 0: undeformed
-    inv_a: wp.float64     # 1 / element length along x [1/m] (set at launch)
-    inv_b: wp.float64     # 1 / element width along y [1/m]
 
 
 @wp.func
@@ -140,14 +138,16 @@ def face_fluxes(n: wp.vec3d, p: HeatingParams) -> wp.spatial_vectord:
 @wp.func
 def local_normal(
     wdofs: wp.array2d(dtype=wp.float64), n0: int, n1: int, n2: int, n3: int,
-    s: wp.float64, t: wp.float64, a: wp.float64, b: wp.float64, p: HeatingParams,
+    s: wp.float64, t: wp.float64, a: wp.float64, b: wp.float64, inv_a: wp.float64, inv_b: wp.float64,
+    p: HeatingParams,
 ) -> wp.vec3d:
+    """Unit normal of the top face at (s, t), inertial axes; inv_a, inv_b = 1/a, 1/b (per thread)."""
     one = wp.float64(1.0)
     nP = wp.vec3d(wp.float64(0.0), wp.float64(0.0), one)
     if p.deformed != 0:
         g = shape.bfs_slope_sums(wdofs, n0, n1, n2, n3, s, t, a, b)
-        gx = g[0] * p.inv_a
-        gy = g[1] * p.inv_b
+        gx = g[0] * inv_a
+        gy = g[1] * inv_b
         inv_len = one / wp.sqrt(one + gx * gx + gy * gy)     # one division for the unit normal
         nP = wp.vec3d(-gx * inv_len, -gy * inv_len, inv_len)
     return p.R * nP
@@ -169,8 +169,10 @@ def element_fluxes_kernel(
     n1 = conn[e, 1]
     n2 = conn[e, 2]
     n3 = conn[e, 3]
+    inv_a = wp.float64(1.0) / a                  # once per element, not per point
+    inv_b = wp.float64(1.0) / b
     for q in range(qp.shape[0]):
-        n = local_normal(wdofs, n0, n1, n2, n3, qp[q, 0], qp[q, 1], a, b, p)
+        n = local_normal(wdofs, n0, n1, n2, n3, qp[q, 0], qp[q, 1], a, b, inv_a, inv_b, p)
         f = face_fluxes(n, p)
         for j in range(6):
             out[j, q, e] = f[j]
@@ -190,7 +192,8 @@ def point_fluxes_kernel(
     """One point per thread (element index and reference coordinates) -> out[i, 6]."""
     i = wp.tid()
     e = elem[i]
-    n = local_normal(wdofs, conn[e, 0], conn[e, 1], conn[e, 2], conn[e, 3], st[i, 0], st[i, 1], a, b, p)
+    n = local_normal(wdofs, conn[e, 0], conn[e, 1], conn[e, 2], conn[e, 3], st[i, 0], st[i, 1], a, b,
+                     wp.float64(1.0) / a, wp.float64(1.0) / b, p)
     f = face_fluxes(n, p)
     for j in range(6):
         out[i, j] = f[j]
@@ -222,23 +225,17 @@ def make_params(**kw) -> HeatingParams:
     p.deformed = int(kw.get("deformed", 0))
     p.inv_H2 = 1.0 / (p.H * p.H)
     p.L = float(np.sqrt(max(p.H * p.H - 1.0, 0.0)))
-    p.inv_a = p.inv_b = 0.0
     return p
-
-
-def _with_element_size(params, a, b):
-    params.inv_a, params.inv_b = 1.0 / float(a), 1.0 / float(b)
-    return params
 
 
 def launch_element_fluxes(conn, qp, wdofs, a, b, params, out, device):
     wp.launch(element_fluxes_kernel, dim=conn.shape[0],
-              inputs=[conn, qp, wdofs, float(a), float(b), _with_element_size(params, a, b), out], device=device)
+              inputs=[conn, qp, wdofs, float(a), float(b), params, out], device=device)
 
 
 def launch_point_fluxes(conn, elem, st, wdofs, a, b, params, out, device):
     wp.launch(point_fluxes_kernel, dim=elem.shape[0],
-              inputs=[conn, elem, st, wdofs, float(a), float(b), _with_element_size(params, a, b), out], device=device)
+              inputs=[conn, elem, st, wdofs, float(a), float(b), params, out], device=device)
 
 
 def view_factor(cos_g, H, device="cpu"):
