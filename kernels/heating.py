@@ -58,35 +58,10 @@ def clip(x: wp.float64, lo: wp.float64, hi: wp.float64) -> wp.float64:
 
 
 @wp.func
-def earth_view_factor(cos_g: wp.float64, H: wp.float64) -> wp.float64:
-    """View factor from a flat face to a sphere; cos_g = n . nadir, H = r / R_E.
-
-    Partial regime in the atan2 form (identical to DESIGN.md's asin/acos expression, with
-    q = sqrt(1 - H^2 cos^2 g), L = sqrt(H^2 - 1)):
-    F = [atan2(q, L) + (cos g atan2(q, -L cos g) - L q) / H^2] / pi,
-    which stays accurate to round-off at both regime limits (docs/environment.md).
-    """
-    one = wp.float64(1.0)
-    zero = wp.float64(0.0)
-    c = clip(cos_g, -one, one)
-    invH = one / H
-    invH2 = invH * invH                          # products, not divisions (costly in float64 on GPUs)
-    if c >= invH:
-        return c * invH2
-    if c <= -invH:
-        return zero
-    L = wp.sqrt(wp.max(H * H - one, zero))
-    q = wp.sqrt(wp.max(one - H * H * c * c, zero))
-    inv_pi = wp.float64(0.3183098861837907)      # 1 / pi
-    f = (wp.atan2(q, L) + (c * wp.atan2(q, -L * c) - L * q) * invH2) * inv_pi
-    return wp.max(f, zero)
-
-
-@wp.func
 def face_pair_view_factors(cos_g: wp.float64, H: wp.float64, inv_H2: wp.float64, L: wp.float64) -> wp.vec2d:
     """(F(cos g), F(-cos g)): the view factors of a face and of its back face, sharing the work.
 
-    With q and L as in :func:`earth_view_factor` (q depends on cos^2 g only) and, for q >= 0,
+    With q = sqrt(1 - H^2 c^2), L = sqrt(H^2 - 1) (q depends on cos^2 g only) and, for q >= 0,
     atan2(q, L c) = pi - atan2(q, -L c), both faces' partial-regime values come from one square
     root and two atan2 instead of two and four:
     F(-c) = [atan2(q, L) + (-c (pi - atan2(q, -L c)) - L q) / H^2] / pi.  If one face sees the
@@ -97,21 +72,41 @@ def face_pair_view_factors(cos_g: wp.float64, H: wp.float64, inv_H2: wp.float64,
     one = wp.float64(1.0)
     zero = wp.float64(0.0)
     c = clip(cos_g, -one, one)
-    invH2 = inv_H2
     Hc = H * c
     if Hc >= one:
-        return wp.vec2d(c * invH2, zero)
+        return wp.vec2d(c * inv_H2, zero)
     if Hc <= -one:
-        return wp.vec2d(zero, -c * invH2)
+        return wp.vec2d(zero, -c * inv_H2)
     q = wp.sqrt(wp.max(one - Hc * Hc, zero))
     pi = wp.float64(3.141592653589793)
     inv_pi = wp.float64(0.3183098861837907)      # 1 / pi
     a = wp.atan2(q, L)
     b = wp.atan2(q, -L * c)
     Lq = L * q
-    f_top = (a + (c * b - Lq) * invH2) * inv_pi
-    f_back = (a + (-c * (pi - b) - Lq) * invH2) * inv_pi
+    f_top = (a + (c * b - Lq) * inv_H2) * inv_pi
+    f_back = (a + (-c * (pi - b) - Lq) * inv_H2) * inv_pi
     return wp.vec2d(wp.max(f_top, zero), wp.max(f_back, zero))
+
+
+@wp.func
+def view_factor_constants(H: wp.float64) -> wp.vec2d:
+    """(1/H^2, sqrt(H^2 - 1)) of :func:`face_pair_view_factors` (make_params sets the same per launch)."""
+    one = wp.float64(1.0)
+    return wp.vec2d(one / (H * H), wp.sqrt(wp.max(H * H - one, wp.float64(0.0))))
+
+
+@wp.func
+def earth_view_factor(cos_g: wp.float64, H: wp.float64) -> wp.float64:
+    """View factor from a flat face to a sphere; cos_g = n . nadir, H = r / R_E.
+
+    Partial regime in the atan2 form (identical to DESIGN.md's asin/acos expression, with
+    q = sqrt(1 - H^2 cos^2 g), L = sqrt(H^2 - 1)):
+    F = [atan2(q, L) + (cos g atan2(q, -L cos g) - L q) / H^2] / pi,
+    which stays accurate to round-off at both regime limits (docs/environment.md); the face's
+    value of :func:`face_pair_view_factors`.
+    """
+    k = view_factor_constants(H)
+    return face_pair_view_factors(cos_g, H, k[0], k[1])[0]
 
 
 @wp.func
@@ -208,7 +203,8 @@ def view_factor_kernel(cos_g: wp.array(dtype=wp.float64), H: wp.float64, out: wp
 @wp.kernel
 def pair_view_factor_kernel(cos_g: wp.array(dtype=wp.float64), H: wp.float64, out: wp.array2d(dtype=wp.float64)):
     i = wp.tid()
-    F = face_pair_view_factors(cos_g[i], H, wp.float64(1.0) / (H * H), wp.sqrt(wp.max(H * H - wp.float64(1.0), wp.float64(0.0))))
+    k = view_factor_constants(H)
+    F = face_pair_view_factors(cos_g[i], H, k[0], k[1])
     out[i, 0] = F[0]
     out[i, 1] = F[1]
 

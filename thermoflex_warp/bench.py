@@ -130,7 +130,8 @@ def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
     ``step-<nx>x<ny>-<full|reduced>.prof`` and as the 30 largest own times in a ``.txt``."""
     from .simulation import Simulation
     case = _case(nx, ny, modes, linear_solver)
-    label = f"{nx}x{ny} {'reduced' if modes else 'full'}"
+    kind = "reduced" if modes else "full"
+    label = f"{nx}x{ny} {kind}"
     t0 = time.perf_counter()
     sim = Simulation(case, device=device)
     sim.prepare()
@@ -152,7 +153,7 @@ def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
     timing.disable()
     if prof is not None:
         prof.disable()
-        _write_profile(prof, profile, f"step-{nx}x{ny}-{'reduced' if modes else 'full'}")
+        _write_profile(prof, profile, f"step-{nx}x{ny}-{kind}")
     out["setup_s"] = setup
     out["passes"] = sim.coupled.last_outer
     if sim.krylov is not None:

@@ -169,11 +169,8 @@ class Structure:
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.nf = int(self.offsets[-1])
         self.mass = self.hub_mass + sum(b.mass for b in self.bodies)
-        if len(self.bodies) == 1:                  # one plate: its matrices themselves, not copies
-            self.M_ff, self.K_ff = self.bodies[0].M, self.bodies[0].K
-        else:
-            self.M_ff = sp.block_diag([b.M for b in self.bodies], format="csr")
-            self.K_ff = sp.block_diag([b.K for b in self.bodies], format="csr")
+        self.M_ff = _block_diag([b.M for b in self.bodies])      # one plate: its arrays, not copies
+        self.K_ff = _block_diag([b.K for b in self.bodies])
         d = case.damping
         self.D_ff = (float(d.rayleigh_mass) * self.M_ff + float(d.rayleigh_stiffness) * self.K_ff).tocsr()
 
@@ -322,8 +319,8 @@ class Structure:
 
 
 def _block_diag(blocks):
-    """Block-diagonal CSR of per-plate matrices built fresh each call; one plate: the block itself
-    (SciPy's block_diag would rebuild it through COO, ~0.1 s a call at 5e4 dofs)."""
+    """Block-diagonal CSR of per-plate matrices; one plate: a CSR view of the block's own arrays
+    (SciPy's block_diag would copy it through COO: ~0.1 s a call at 5e4 dofs, and the memory)."""
     if len(blocks) == 1:
         return sp.csr_matrix(blocks[0])
     return sp.block_diag(blocks, format="csr")

@@ -76,11 +76,11 @@ class KrylovThermalStepper:
             self.dinv = wp.zeros(n, **d)
             self.change = wp.zeros(1, **d)
             self.bad = wp.zeros(1, dtype=wp.int32, device=device)
-            self.M = wpl.LinearOperator((n, n), wp.float64, wp.get_device(device), self._jacobi)
+            dev = wp.get_device(device)
+            self.M = wpl.LinearOperator((n, n), wp.float64, dev, self._jacobi)
             # on CUDA with conditional graph nodes the whole CG loop is one graph whose convergence
             # test runs on the device (it stops at the first converged iteration, no host round
             # trips); elsewhere the host checks the residual every 10 iterations
-            dev = wp.get_device(device)
             self.device_loop = bool(dev.is_cuda and wp.is_conditional_graph_supported())
             self.cg = wpl.cg(self.A, self.b, self.dV, tol=self.rtol, atol=1e-300, maxiter=max_cg or max(n, 50),
                              M=self.M, check_every=0 if self.device_loop else 10, run=False)
@@ -108,14 +108,17 @@ class KrylovThermalStepper:
         pass of the same step (same host arrays), or the previous step's result (copied device to
         device).  The simulation replaces its state arrays, never edits them in place; the
         returned results are read-only so that nobody else can either."""
-        for host, dest, result, key in ((T, self.T_n, self.T_res, 0), (V, self.V_n, self.V_res, 1)):
-            if host is self._src[key]:
-                continue
-            if host is self._res[key]:
-                wp.copy(dest, result)
-            else:
-                dest.assign(np.ascontiguousarray(host, dtype=np.float64))
-            self._src[key] = host
+        for host, dest, key in ((T, self.T_n, 0), (V, self.V_n, 1)):
+            if host is not self._src[key]:
+                self._put(dest, host, key)
+                self._src[key] = host
+
+    def _put(self, dest, host, key):
+        """dest <- host: a device copy when host is the last result's T (key 0) or V (key 1), else an upload."""
+        if host is self._res[key]:
+            wp.copy(dest, (self.T_res, self.V_res)[key])
+        else:
+            dest.assign(np.ascontiguousarray(host, dtype=np.float64))
 
     def _radiation(self, fluxes):
         """Per plate: radiation residual and tangent at T_af, gathered into the global arrays."""
@@ -142,10 +145,8 @@ class KrylovThermalStepper:
         self._load(T, V)
         if V_guess is None:
             wp.copy(self.V1, self.V_n)
-        elif V_guess is self._res[1]:
-            wp.copy(self.V1, self.V_res)
         else:
-            self.V1.assign(np.ascontiguousarray(V_guess, dtype=np.float64))
+            self._put(self.V1, V_guess, 1)
         fluxes = fluxes_at(t_af)
         self.change.zero_()
         wp.launch(kv.abs_max_kernel, dim=n, inputs=[self.T_n, self.scale, self.change], device=dev)
