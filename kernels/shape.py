@@ -128,17 +128,6 @@ def bfs_slope_sums(
 
 
 @wp.func
-def bfs_slopes(
-    wdofs: wp.array2d(dtype=wp.float64),
-    n0: int, n1: int, n2: int, n3: int,
-    s: wp.float64, t: wp.float64, a: wp.float64, b: wp.float64,
-) -> wp.vec2d:
-    """(w_x, w_y) at (s, t) of the BFS field with nodal dofs wdofs[node, (w, w_x, w_y, w_xy)]."""
-    g = bfs_slope_sums(wdofs, n0, n1, n2, n3, s, t, a, b)
-    return wp.vec2d(g[0] / a, g[1] / b)         # one division each (float64 division is costly on GPUs)
-
-
-@wp.func
 def thermal_at(conn: wp.array2d(dtype=wp.int32), T: wp.array(dtype=wp.float64), e: int,
                s: wp.float64, t: wp.float64) -> wp.vec2d:
     """(T0, T1) at (s, t) of element e from the interleaved nodal thermal dofs T."""
