@@ -1,0 +1,39 @@
+"""Behaviour unchanged through the architecture change (issue 13).
+
+Reference: ``tests/regression/reference/<name>.npz``, the ``results.npz`` arrays that the code
+before the change (main at 4ef205a) wrote for each run of ``tests/regression/runs.py``: every
+bundled case at a coarse mesh and each run kind, the three coupling models, the direct and the
+Krylov thermal solves, the reduced structure, nodal fields, two plates, a controlled attitude
+and checkpointed runs that were stopped and resumed.  Moving code must not change an
+operation's order, so each array must equal its reference to 1e-12 relative (float64
+round-off of a few hundred steps is ~1e-14; a real change of the physics or of the
+iteration sequence moves them by far more).  Integer arrays (Newton iterations) must be equal.
+"""
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).resolve().parent / "regression"
+sys.path.insert(0, str(HERE))
+
+from runs import RESUMED, RUNS, run  # noqa: E402
+
+RTOL = 1e-12
+
+
+@pytest.mark.parametrize("name", [*RUNS, *RESUMED])
+def test_results_equal_the_reference(name, tmp_path):
+    with np.load(HERE / "reference" / f"{name}.npz") as z:
+        ref = {k: z[k] for k in z.files}
+    got = run(name, tmp_path)
+    assert set(got) == set(ref), name
+    for k, b in ref.items():
+        a = np.asarray(got[k])
+        assert a.shape == b.shape and a.dtype == b.dtype, k
+        if b.dtype.kind in "iu":
+            assert np.array_equal(a, b), k
+        else:
+            scale = max(float(np.max(np.abs(b))) if b.size else 0.0, 1e-300)
+            assert float(np.max(np.abs(a - b), initial=0.0)) <= RTOL * scale, k
