@@ -16,9 +16,9 @@ import time
 import numpy as np
 import warp as wp
 
-from thermoflex_warp.heating import PlateHeating
-from thermoflex_warp.mesh import PlateMesh
-from thermoflex_warp.thermal import PlateThermal
+from thermoflex_warp.environment.heating import PlateHeating
+from thermoflex_warp.fe.mesh import PlateMesh
+from thermoflex_warp.fe.thermal import PlateThermal
 from thermoflex_warp.warp_setup import resolve_device
 from types import SimpleNamespace as NS
 

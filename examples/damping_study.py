@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 import thermoflex_warp as tf
-from thermoflex_warp.stability import StabilityModel, perturbed_steady_run, stability
+from thermoflex_warp.analysis.stability import StabilityModel, perturbed_steady_run, stability
 
 
 def transient(case, b_K, t_end, device="cpu"):

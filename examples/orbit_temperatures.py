@@ -20,7 +20,7 @@ FLUX_SETS = {"solar": ["solar"], "solar + albedo": ["solar", "albedo"],
 
 def run(device="cpu", mesh=(16, 8), dt=10.0, t_end=None, case="leo-solar-array"):
     """Return {label: Results} for the three flux sets over one orbit (t_end default: the period)."""
-    from thermoflex_warp.orbit import Orbit
+    from thermoflex_warp.environment.orbit import Orbit
     base = tf.load_case(case)
     t_end = t_end or Orbit.from_case(base).period
     out = {}

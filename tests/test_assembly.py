@@ -2,9 +2,9 @@
 import numpy as np
 import warp as wp
 
-from thermoflex_warp.assembly import FixedPattern
-from thermoflex_warp.mesh import PlateMesh
-from thermoflex_warp.thermal import PlateThermal
+from thermoflex_warp.fe.assembly import FixedPattern
+from thermoflex_warp.fe.mesh import PlateMesh
+from thermoflex_warp.fe.thermal import PlateThermal
 from types import SimpleNamespace as NS
 
 
@@ -72,7 +72,7 @@ def test_pattern_stack_combines_like_the_sum_of_its_matrices():
     blocks S_ij = m_i Ms m_j of a plate's mass); same products, at most one addition order apart:
     1e-15 of the largest term."""
     import scipy.sparse as sp
-    from thermoflex_warp.assembly import PatternStack
+    from thermoflex_warp.fe.assembly import PatternStack
     rng = np.random.default_rng(5)
     A = sp.random(40, 40, density=0.2, random_state=6, format="csr") + sp.eye(40)
     masks = [sp.diags((np.arange(40) % 3 == i).astype(float)) for i in range(3)]

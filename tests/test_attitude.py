@@ -1,5 +1,5 @@
 """Rotations, the spin-up profile, rigid-body attitude and the attitude model
-(thermoflex_warp.attitude; DESIGN.md section 2, "Bodies" / "Attitude").
+(thermoflex_warp.environment.attitude; DESIGN.md section 2, "Bodies" / "Attitude").
 
 Conventions under test: a quaternion is [x, y, z, w] (scalar last) and maps hub axes to
 inertial axes, v_I = A(q) v_hub; angular velocities are in hub (body) axes, so a body
@@ -22,11 +22,11 @@ from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
 from thermoflex_warp import load_case
-from thermoflex_warp.attitude import (AttitudeModel, RigidAttitude, matrix_to_quat,
+from thermoflex_warp.environment.attitude import (AttitudeModel, RigidAttitude, matrix_to_quat,
                                       matrix_to_rotvec, quat_rate, quat_to_matrix,
                                       rigid_mass_properties, rotation_angle_deg,
                                       rotvec_to_matrix, skew, spin_up_angle)
-from thermoflex_warp.orbit import Orbit
+from thermoflex_warp.environment.orbit import Orbit
 
 EPS = np.finfo(float).eps
 RTOL_RIGID = 1e-11          # RigidAttitude's DOP853 rtol (attitude.py)

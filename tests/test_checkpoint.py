@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from thermoflex_warp import load_case, load_results
-from thermoflex_warp.checkpoint import resume
+from thermoflex_warp.io.checkpoint import resume
 from thermoflex_warp.simulation import Simulation
 
 
@@ -71,7 +71,7 @@ def test_resume_after_kill_9(tmp_path):
 def test_interrupted_write_leaves_the_previous_file(tmp_path, monkeypatch):
     """Torn-file test: a crash inside a results write (here: an exception while the archive is being
     written) leaves the previous complete results.npz in place."""
-    import thermoflex_warp.results as R
+    import thermoflex_warp.io.results as R
     res = Simulation(small(), mechanical_only=True).run(t_end=0.2, progress=False)
     res.save(tmp_path, figure=False)
     before = (tmp_path / "results.npz").read_bytes()

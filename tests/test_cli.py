@@ -91,7 +91,7 @@ def test_divergence_stops_with_a_message_and_keeps_the_record(tmp_path):
 
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
-from thermoflex_warp.config import SECTIONS, Material, Plate  # noqa: E402
+from thermoflex_warp.config.case import SECTIONS, Material, Plate  # noqa: E402
 
 CLI_KEYS = ([f"{s}.{k}" for s, cls in SECTIONS.items() for k in cls.__dataclass_fields__]
             + [f"plate.0.{k}" for k in Plate.__dataclass_fields__]

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from thermoflex_warp.config import (
+from thermoflex_warp.config.case import (
     SECTIONS, Case, CaseError, Material, Plate, case_to_toml, check_time_step,
     first_clamped_frequency_estimate, list_cases, load_case, parse_param, parse_set,
     time_step_limit,

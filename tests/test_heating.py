@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 import warp as wp
 
-from thermoflex_warp.attitude import rotvec_to_matrix
-from thermoflex_warp.heating import PlateHeating, heating_view
+from thermoflex_warp.environment.attitude import rotvec_to_matrix
+from thermoflex_warp.environment.heating import PlateHeating, heating_view
 from thermoflex_warp.kernels.heating import pair_view_factors, view_factor
-from thermoflex_warp.mesh import PlateMesh
-from thermoflex_warp.orbit import Environment, earth_view_factor
+from thermoflex_warp.fe.mesh import PlateMesh
+from thermoflex_warp.environment.orbit import Environment, earth_view_factor
 from types import SimpleNamespace as NS
 
 S = 1361.0

@@ -1,5 +1,5 @@
 """First-order generalised-alpha time stepping with Newton iterations
-(thermoflex_warp.integrator.FirstOrderAlpha; DESIGN.md section 2, "Time stepping").
+(thermoflex_warp.solvers.integrator.FirstOrderAlpha; DESIGN.md section 2, "Time stepping").
 
 Reference: Jansen, Whiting & Hulbert, Comput. Methods Appl. Mech. Engrg. 190 (2000)
 305-319, for C dT/dt + F(T, t) = 0:
@@ -14,7 +14,7 @@ import pytest
 import scipy.sparse as sp
 from scipy.linalg import expm
 
-from thermoflex_warp.integrator import ConvergenceError, FirstOrderAlpha
+from thermoflex_warp.solvers.integrator import ConvergenceError, FirstOrderAlpha
 
 RHOS = [0.0, 0.5, 0.6, 1.0]
 SIGMA = 5.670374419e-8

@@ -12,7 +12,7 @@ import scipy.sparse.linalg as spla
 
 from thermoflex_warp import load_case
 from thermoflex_warp.simulation import Simulation
-from thermoflex_warp.thermal_krylov import KrylovThermalStepper
+from thermoflex_warp.solvers.thermal_krylov import KrylovThermalStepper
 
 TOL = 1e-10
 
@@ -119,7 +119,7 @@ def test_krylov_two_plates_match_direct(device):
     """Two plates (a wing on each side, different lengths and meshes): the device system is one
     block-diagonal pattern with per-plate views; a short coupled run with 6 modes per plate
     (device thermal loads, slopes and prestress) records what the direct run records."""
-    from thermoflex_warp.config import Case
+    from thermoflex_warp.config.case import Case
     d = load_case("leo-solar-array").override({"plate.0.mesh": [6, 3], "solver.t_end": 0.5,
                                                "solver.tolerance": TOL, "structure.modes": 6,
                                                "attitude.angular_velocity": [0.0, 0.02, 0.01]}).to_dict()
@@ -137,7 +137,7 @@ def test_krylov_two_plates_match_direct(device):
 def test_modified_newton_retries_with_a_fresh_factor():
     """A kept factor that cannot converge within max_iter (here one of a 1000x too stiff matrix) is
     dropped and the step retried with a fresh factor: the result is plain Newton's."""
-    from thermoflex_warp import linalg
+    from thermoflex_warp.fe import linalg
     sim = _thermal_sim("cpu")
     fl = sim._fluxes_factory()
     res = lambda T, t: sim.thermal.residual_tangent(T, fl(t))

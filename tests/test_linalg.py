@@ -6,7 +6,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from thermoflex_warp import linalg
+from thermoflex_warp.fe import linalg
 
 
 def _spd(n, seed):

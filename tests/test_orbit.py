@@ -1,4 +1,4 @@
-"""Orbit, shadow, view factor and attitude frames (thermoflex_warp.orbit).
+"""Orbit, shadow, view factor and attitude frames (thermoflex_warp.environment.orbit).
 
 References: DESIGN.md section 4 (eclipse fraction of a circular orbit, view factor against
 direct integration), Montenbruck & Gill, Satellite Orbits (2000) sec. 3.4.2 (conical
@@ -11,7 +11,7 @@ import pytest
 from scipy import integrate
 from scipy.optimize import brentq
 
-from thermoflex_warp.orbit import (AU, EARTH_RADIUS, R_SUN, Environment, Orbit,
+from thermoflex_warp.environment.orbit import (AU, EARTH_RADIUS, R_SUN, Environment, Orbit,
                                    earth_view_factor, eclipse_fraction)
 
 RE = EARTH_RADIUS

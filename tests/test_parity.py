@@ -23,8 +23,8 @@ def test_cuda_thermal_run_matches_cpu():
 @requires_cuda
 def test_cuda_plate_operators_and_structural_run_match_cpu():
     """Element stiffness, mass, geometric stiffness and thermal loads, and a short free-floating run."""
-    from thermoflex_warp.structure import Structure
-    from thermoflex_warp.dynamics import SecondOrderAlpha, StructuralStepper
+    from thermoflex_warp.structure.system import Structure
+    from thermoflex_warp.solvers.structural import SecondOrderAlpha, StructuralStepper
     case = load_case("leo-solar-array").override({"plate.0.mesh": [6, 3], "attitude.angular_velocity": [0.01, 0.05, 0.0]})
     out = {}
     for d in ("cpu", "cuda:0"):

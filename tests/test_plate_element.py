@@ -5,9 +5,9 @@ import pytest
 import scipy.sparse.linalg as spla
 from types import SimpleNamespace as NS
 
-from thermoflex_warp.mesh import PlateMesh
-from thermoflex_warp.plate_fe import PlateFE
-from thermoflex_warp.structure import bfs_value
+from thermoflex_warp.fe.mesh import PlateMesh
+from thermoflex_warp.fe.plate import PlateFE
+from thermoflex_warp.structure.system import bfs_value
 
 AL = NS(density=2700.0, youngs_modulus=70e9, poisson_ratio=0.3, expansion=2.0e-5, reference_temperature=293.0)
 

@@ -3,9 +3,9 @@
 import numpy as np
 
 from thermoflex_warp import load_case
-from thermoflex_warp.analysis import free_floating_frequencies
+from thermoflex_warp.analysis.modes import free_floating_frequencies
 from thermoflex_warp.simulation import Simulation
-from thermoflex_warp.structure import Structure
+from thermoflex_warp.structure.system import Structure
 
 BASE = {"plate.0.mesh": [6, 3], "attitude.angular_velocity": [0.0, 0.02, 0.01]}
 
@@ -107,7 +107,7 @@ def test_mode_pair_sums_do_not_depend_on_the_row_blocks():
     """prestress.ModePairs.chunks: S_e,mn = sum_points w G^m G^n computed by blocks of rows m must give
     the same (ne, pairs) tables in pair order for any block size (1, 3: uneven, N: one block), and
     equal the direct point sums; the same products in another order: 1e-13 of the largest entry."""
-    from thermoflex_warp.prestress import ModePairs
+    from thermoflex_warp.structure.prestress import ModePairs
     case = load_case("leo-solar-array").override({"plate.0.mesh": [6, 3], "structure.modes": 7})
     b = Structure(case).bodies[0]
     ref = ModePairs(b.fe, b.Phi, chunk=b.nf)

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from thermoflex_warp import load_case, load_results
-from thermoflex_warp.integrator import ConvergenceError
-from thermoflex_warp.orbit import Orbit
+from thermoflex_warp.solvers.integrator import ConvergenceError
+from thermoflex_warp.environment.orbit import Orbit
 from thermoflex_warp.simulation import Simulation, StiffGradientWarning, time_grid
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from thermoflex_warp import load_case
 from thermoflex_warp.cli import main
-from thermoflex_warp.stability import StabilityModel, critical_zeta, perturbed_steady_run, stability
+from thermoflex_warp.analysis.stability import StabilityModel, critical_zeta, perturbed_steady_run, stability
 
 
 @pytest.fixture(scope="module")

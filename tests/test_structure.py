@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from thermoflex_warp import load_case
-from thermoflex_warp.analysis import free_floating_frequencies, modes, spinning_frequencies
-from thermoflex_warp.dynamics import SecondOrderAlpha, StructuralStepper
+from thermoflex_warp.analysis.modes import free_floating_frequencies, modes, spinning_frequencies
+from thermoflex_warp.solvers.structural import SecondOrderAlpha, StructuralStepper
 from thermoflex_warp.simulation import Simulation
-from thermoflex_warp.structure import Structure
+from thermoflex_warp.structure.system import Structure
 
 
 def strip_case(**kw):
@@ -78,8 +78,8 @@ def test_bordered_mass_solve_equals_the_assembled_solve():
     SPD matrix (cond ~5e10 from the slope-dof scaling), so they agree to ~cond(M) eps relative
     to the solution: 1e-9 of its scale (7e-14 seen); the refined solution's backward error is round-off."""
     import scipy.sparse.linalg as spla
-    from thermoflex_warp import linalg
-    from thermoflex_warp.dynamics import BorderedMass
+    from thermoflex_warp.fe import linalg
+    from thermoflex_warp.solvers.structural import BorderedMass
     st = Structure(load_case("leo-solar-array").override({"plate.0.mesh": [6, 3]}))
     q = np.random.default_rng(3).normal(0.0, 1e-3, st.nf)
     A = np.eye(3)
@@ -126,7 +126,7 @@ def test_spin_up_bounded_with_stiffening_diverges_without():
     Om, T = 1.5 * w0, 12.0 * 2 * np.pi / w0
     case = case.override({"attitude.spin_rate": Om, "attitude.spin_time": T, "solver.dt": 0.02,
                           "structure.geometric_stiffening": True, "output.every": 5})
-    from thermoflex_warp.integrator import ConvergenceError
+    from thermoflex_warp.solvers.integrator import ConvergenceError
     res = Simulation(case, mechanical_only=True).run(t_end=2.0 * T, progress=False)
     stiff_tip, t = np.abs(res["tip_deflection"][:, 0]), res["time"]
     after, last = (t > T) & (t < 1.25 * T), t > 1.75 * T
@@ -156,7 +156,7 @@ def test_mechanical_only_run_records_its_arrays(tmp_path):
 
 
 def test_dt_over_a_twentieth_of_the_first_period_is_refused():
-    from thermoflex_warp.config import CaseError
+    from thermoflex_warp.config.case import CaseError
     with pytest.raises(CaseError, match="solver.dt"):
         Simulation(load_case("leo-solar-array").override({"solver.dt": 0.5}), mechanical_only=True)
 
@@ -165,8 +165,8 @@ def test_controlled_attitude_converges_to_the_target_with_flexible_plates():
     """PD torque on the hub towards nadir (kd = 2 sqrt(kp I), critically damped for the rigid satellite):
     the attitude error falls from its initial 5 deg well below 1 deg within ~3 rigid time constants,
     while the plates (first mode ~0.4 Hz, far above the loop bandwidth) follow quasi-statically."""
-    import thermoflex_warp.attitude as att
-    from thermoflex_warp.orbit import Orbit
+    import thermoflex_warp.environment.attitude as att
+    from thermoflex_warp.environment.orbit import Orbit
     base = load_case("leo-solar-array").override({"plate.0.mesh": [4, 2]})
     A0 = Orbit.from_case(base).nadir_attitude(0.0) @ att.rotvec_to_matrix([0.0, np.radians(5.0), 0.0])
     q0 = att.matrix_to_quat(A0)
@@ -184,7 +184,7 @@ def test_bending_membrane_groups_of_two_plates_do_not_couple():
     """Structure.bending_membrane_groups (per-plate PlateFE.free_groups shifted by the plate offsets)
     partitions the free dofs of a two-plate full model into w-type and u/v dofs that K_ff and M_ff do
     not couple (flat plates: exact zeros), and is None for the reduced model."""
-    from thermoflex_warp.config import Case
+    from thermoflex_warp.config.case import Case
     d = load_case("leo-solar-array").override({"plate.0.mesh": [4, 2]}).to_dict()
     d["plate"].append(dict(d["plate"][0], root=[-0.6, 0.0, 0.0], span_axis=[-1.0, 0.0, 0.0], length=1.5,
                            mesh=[3, 2]))

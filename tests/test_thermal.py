@@ -2,9 +2,9 @@
 import numpy as np
 from scipy.optimize import fsolve
 
-from thermoflex_warp.mesh import PlateMesh
+from thermoflex_warp.fe.mesh import PlateMesh
 from thermoflex_warp.simulation import Simulation
-from thermoflex_warp.thermal import PlateThermal
+from thermoflex_warp.fe.thermal import PlateThermal
 
 from helpers import SIGMA, sun_facing_case
 

@@ -3,16 +3,17 @@ solar-array plates in low Earth orbit.
 
 Public API (DESIGN.md section 1): :func:`load_case`, :class:`Case`, :class:`Simulation`,
 :class:`Results`, :func:`load_results`, :func:`modes`, :func:`stability`.  Names are imported on first use, so that
-``import thermoflex_warp.orbit`` (or a Dask worker loading the kernels) stays light.
+``import thermoflex_warp.environment.orbit`` (or a Dask worker loading the kernels) stays light.
 """
 import importlib
 
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "Case": "config", "CaseError": "config", "load_case": "config", "list_cases": "config",
-    "Simulation": "simulation", "Results": "results", "load_results": "results",
-    "modes": "analysis", "stability": "stability",
+    "Case": "config.case", "CaseError": "errors", "ConvergenceError": "errors",
+    "load_case": "config.case", "list_cases": "config.case",
+    "Simulation": "simulation", "Results": "io.results", "load_results": "io.results",
+    "modes": "analysis.modes", "stability": "analysis.stability", "sweep": "sweep",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

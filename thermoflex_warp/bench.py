@@ -19,10 +19,10 @@ import numpy as np
 import warp as wp
 
 from . import timing
-from .heating import PlateHeating
-from .mesh import PlateMesh
-from .plate_fe import PlateFE
-from .thermal import PlateThermal
+from .environment.heating import PlateHeating
+from .fe.mesh import PlateMesh
+from .fe.plate import PlateFE
+from .fe.thermal import PlateThermal
 from .warp_setup import resolve_device
 
 QUICK = [(8, 4), (16, 8), (32, 16)]
@@ -111,7 +111,7 @@ def _compare(fe, th, sk):
 
 
 def _case(nx, ny, modes, linear_solver):
-    from .config import load_case
+    from .config.case import load_case
     return load_case("leo-solar-array").override({"plate.0.mesh": [nx, ny], "structure.modes": modes,
                                                   "attitude.angular_velocity": [0.0, 0.02, 0.01],
                                                   "solver.linear_solver": linear_solver})
@@ -307,7 +307,7 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
             rows.append(row)
             if output is not None:
                 from pathlib import Path
-                from .results import atomic_write_bytes
+                from .io.results import atomic_write_bytes
                 atomic_write_bytes(Path(output), main_json(rows).encode())
     return rows
 

@@ -80,8 +80,8 @@ def build_parser():
 
 
 def _load(case_arg, sets):
-    from .config import load_case, parse_set
-    from .defaults import DEFAULT_CASE
+    from .config.case import load_case, parse_set
+    from .constants import DEFAULT_CASE
     case = load_case(case_arg or DEFAULT_CASE)
     if sets:
         case = case.override(dict(parse_set(s) for s in sets))
@@ -105,8 +105,8 @@ def cmd_run(args):
 
 
 def cmd_resume(args):
-    from .checkpoint import resume
-    from .config import CaseError
+    from .io.checkpoint import resume
+    from .config.case import CaseError
     if args.case or args.sets or args.thermal_only or args.mechanical_only or args.coupling:
         raise CaseError("--resume", args.resume, "no CASE, --set, --coupling or run kind: the case is read back from DIR")
     sim = resume(args.resume, device=args.device)
@@ -116,7 +116,7 @@ def cmd_resume(args):
 
 
 def _run_and_save(sim, case, out, args):
-    from .integrator import ConvergenceError
+    from .solvers.integrator import ConvergenceError
     try:
         res = sim.run(t_end=args.t_end, progress=not args.no_progress, checkpoint_dir=out)
     except ConvergenceError as exc:
@@ -140,7 +140,7 @@ def _run_and_save(sim, case, out, args):
 
 def cmd_modes(args):
     import json
-    from .analysis import modes
+    from .analysis.modes import modes
     if args.count < 1:
         print(f"thermoflex: --count = {args.count}: allowed >= 1", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -158,7 +158,7 @@ def cmd_modes(args):
 
 def cmd_stability(args):
     import json
-    from .stability import stability
+    from .analysis.stability import stability
     case = _load(args.case, args.sets)
     out = stability(case, device=args.device)
     if args.json:
@@ -174,7 +174,7 @@ def cmd_stability(args):
 
 
 def cmd_sweep(args):
-    from .config import CaseError, parse_param
+    from .config.case import CaseError, parse_param
     from .sweep import sweep
     if not args.param:
         raise CaseError("--param", None, "at least one --param KEY=V1,V2,...")
@@ -197,7 +197,7 @@ def cmd_sweep(args):
 
 
 def cmd_check(args):
-    from .config import check_time_step, time_step_limit
+    from .config.case import check_time_step, time_step_limit
     case = _load(args.case, args.sets)
     check_time_step(case)
     limit, _ = time_step_limit(case)
@@ -233,8 +233,8 @@ def cmd_bench(args):
 
 
 def cmd_cases(args):
-    from .config import list_cases
-    from .defaults import DEFAULT_CASE
+    from .config.case import list_cases
+    from .constants import DEFAULT_CASE
     for name, desc in list_cases():
         mark = " (default)" if name == DEFAULT_CASE else ""
         print(f"{name}{mark}: {desc}")
@@ -242,7 +242,7 @@ def cmd_cases(args):
 
 
 def main(argv=None):
-    from .config import CaseError
+    from .config.case import CaseError
     ap = build_parser()
     args = ap.parse_args(argv)
     if args.command is None:

@@ -13,15 +13,15 @@ import warnings
 import numpy as np
 import warp as wp
 
-from .attitude import AttitudeModel, matrix_to_quat, rotation_angle_deg
-from .config import CaseError
-from .heating import PlateHeating, heating_view
-from .integrator import ConvergenceError, FirstOrderAlpha
-from .mesh import PlateMesh
-from .orbit import Orbit
-from .progress import Progress
-from .results import Results, versions
-from .thermal import PlateThermal, ThermalSystem
+from .environment.attitude import AttitudeModel, matrix_to_quat, rotation_angle_deg
+from .config.case import CaseError
+from .environment.heating import PlateHeating, heating_view
+from .solvers.integrator import ConvergenceError, FirstOrderAlpha
+from .fe.mesh import PlateMesh
+from .environment.orbit import Orbit
+from .io.progress import Progress
+from .io.results import Results, versions
+from .fe.thermal import PlateThermal, ThermalSystem
 from .warp_setup import resolve_device
 
 
@@ -54,7 +54,7 @@ def time_grid(t0, t1, dt, events=()):
 
 
 class Simulation:
-    """A run of a :class:`~thermoflex_warp.config.Case` on a Warp device.
+    """A run of a :class:`~thermoflex_warp.config.case.Case` on a Warp device.
 
     ``thermal_only=True``: temperatures with the structure rigid; ``mechanical_only=True``:
     the structure without thermal loads; neither: the coupled run.
@@ -78,8 +78,8 @@ class Simulation:
         self.warnings = []
         self.mech = None
         if not thermal_only:
-            from .config import check_time_step
-            from .mechanical import MechanicalModel
+            from .config.case import check_time_step
+            from .solvers.mechanical import MechanicalModel
             check_time_step(case, self.dt)
             with wp.ScopedDevice(self.device):
                 self.mech = MechanicalModel(case, self.orbit, self.attitude, self.device)
@@ -97,7 +97,7 @@ class Simulation:
         self.krylov = None
         self._thermal_factor = {}        # modified Newton: the kept thermal factor (integrator.FirstOrderAlpha.step)
         if case.solver.linear_solver == "krylov":      # device-resident Newton + Warp CG (thermal_krylov.py)
-            from .thermal_krylov import KrylovThermalStepper
+            from .solvers.thermal_krylov import KrylovThermalStepper
             self.krylov = KrylovThermalStepper(self.thermal, self.integrator, self.device)
         self._tips = []
         for m in self.meshes:
@@ -112,7 +112,7 @@ class Simulation:
         self._records = {}
         self._iterations = (0, 0)
         if self.mech is not None:
-            from .coupled import CoupledStep
+            from .solvers.coupled import CoupledStep
             self.coupled = CoupledStep(self)
 
     @property
@@ -209,7 +209,7 @@ class Simulation:
         if self.mechanical_only:
             self.mech.record(rec, iterations)
             if self.case.output.fields:
-                from . import fields
+                from .io import fields
                 fields.record(self, rec)
             return
         env, params, slopes = self.heating_params(t)
@@ -245,7 +245,7 @@ class Simulation:
             rec.setdefault("angular_momentum", []).append(self.attitude.angular_momentum(A, w))
             rec.setdefault("newton_iterations", []).append(iterations)
         if self.case.output.fields:
-            from . import fields
+            from .io import fields
             fields.record(self, rec, params, slopes)
 
     # -------------------------------------------------------------- run
@@ -296,7 +296,7 @@ class Simulation:
                         self.mech.stepper._lu = None
                     self._thermal_factor = {}       # the kept thermal factor too
                     if checkpoint_dir is not None and k < len(grid) - 1:
-                        from .checkpoint import write_checkpoint
+                        from .io.checkpoint import write_checkpoint
                         write_checkpoint(self, checkpoint_dir, self._results(
                             rec, t_end, wall0, self.step_index, total_it, max_it, failed=None, partial=True), t_end)
                 bar.update(self.t)
@@ -328,7 +328,7 @@ class Simulation:
         arrays = {k: np.asarray(v, dtype=float) for k, v in rec.items()}
         arrays["newton_iterations"] = arrays["newton_iterations"].astype(np.int32)
         if self.case.output.fields:
-            from . import fields
+            from .io import fields
             arrays.update(fields.static_arrays(self))
         kind = self.kind
         meta = {
@@ -340,5 +340,5 @@ class Simulation:
             "warnings": self.warnings, "completed": failed is None and not partial,
             **({"failure": failed} if failed else {}),
         }
-        from .config import case_to_toml
+        from .config.case import case_to_toml
         return Results(arrays, meta, case_to_toml(self.case))

@@ -21,7 +21,7 @@ import json
 import os
 from pathlib import Path
 
-from .results import atomic_write_bytes
+from .io.results import atomic_write_bytes
 
 FIGURES = ("max_abs_tip_deflection_m", "max_abs_tip_temperature_difference_K", "max_temperature_K",
            "min_temperature_K", "max_attitude_error_deg")
@@ -32,7 +32,7 @@ def expand(params):
     keys = list(params)
     for k in keys:
         if not isinstance(params[k], (list, tuple)) or not params[k]:
-            from .config import CaseError
+            from .config.case import CaseError
             raise CaseError(k, params[k], "a non-empty list of values")
     return [dict(zip(keys, combo)) for combo in itertools.product(*(params[k] for k in keys))]
 
@@ -41,7 +41,7 @@ def run_point(case_toml, overrides, directory, kind="coupled", t_end=None, devic
     """Run one sweep point into ``directory`` (on a worker); returns its table row."""
     import tomllib
 
-    from .config import Case
+    from .config.case import Case
     from .simulation import Simulation
     d = Path(directory)
     done = d / "summary.json"
@@ -57,7 +57,7 @@ def run_point(case_toml, overrides, directory, kind="coupled", t_end=None, devic
                      thermal_only=kind == "thermal-only", mechanical_only=kind == "mechanical-only")
     d.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(d / "params.json", json.dumps(_jsonable(overrides)).encode())
-    from .integrator import ConvergenceError
+    from .solvers.integrator import ConvergenceError
     try:
         res = sim.run(t_end=t_end, progress=False, checkpoint_dir=d)
     except ConvergenceError as exc:
@@ -101,7 +101,7 @@ def sweep(case, params, scheduler=None, workers=None, gpus=0, output="thermoflex
     """Run the sweep; returns the table (a list of rows, one per point, in product order)."""
     from distributed import Client, LocalCluster, as_completed
 
-    from .config import case_to_toml, load_case
+    from .config.case import case_to_toml, load_case
     case = load_case(case)
     points = expand(params)
     out = Path(output)

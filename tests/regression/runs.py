@@ -62,7 +62,7 @@ def run(name, tmp_dir=None):
     """The arrays of results.npz of one regression run (RUNS or RESUMED)."""
     import warnings
 
-    from thermoflex_warp.checkpoint import resume
+    from thermoflex_warp.io.checkpoint import resume
     from thermoflex_warp.simulation import Simulation
     warnings.simplefilter("ignore")
     if name in RESUMED:

@@ -16,16 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import linalg
-from .timing import timed
-
-
-class ConvergenceError(RuntimeError):
-    """Newton iterations did not converge; names the time, step and residual."""
-
-    def __init__(self, message, t=None, step=None, quantity=None):
-        super().__init__(message)
-        self.t, self.step, self.quantity = t, step, quantity
+from ..errors import ConvergenceError  # noqa: F401  (re-exported)
+from ..fe import linalg
+from ..timing import timed
 
 
 #: a kept Newton factor is refreshed when an iteration shrinks the correction by less than this

@@ -25,12 +25,12 @@ import warp.optim.linear as wpl
 import warp.sparse as wps
 
 from .integrator import ConvergenceError
-from .kernels import vector as kv
-from .timing import timed
+from ..kernels import vector as kv
+from ..timing import timed
 
 
 class KrylovThermalStepper:
-    """Generalised-alpha thermal step of a :class:`~thermoflex_warp.thermal.ThermalSystem` on its device."""
+    """Generalised-alpha thermal step of a :class:`~thermoflex_warp.fe.thermal.ThermalSystem` on its device."""
 
     def __init__(self, system, integrator, device, rtol=1e-12, max_cg=None):
         self.system, self.integrator, self.device = system, integrator, device

@@ -14,7 +14,7 @@ import scipy.sparse as sp
 import warp as wp
 
 from .assembly import FixedPattern
-from .kernels import plate as kp
+from ..kernels import plate as kp
 from .mesh import PlateMesh
 
 #: direction (plate axes, 0 = x, 1 = y, 2 = z) of each of the six nodal dofs

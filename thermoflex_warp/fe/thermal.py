@@ -16,9 +16,9 @@ import warp as wp
 
 from . import linalg
 from .assembly import FixedPattern
-from .kernels import thermal as kth
+from ..kernels import thermal as kth
 from .mesh import PlateMesh
-from .timing import timed
+from ..timing import timed
 
 SIGMA = kth.SIGMA
 

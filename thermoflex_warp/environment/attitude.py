@@ -14,7 +14,7 @@ import bisect
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .mesh import plate_axes
+from ..fe.mesh import plate_axes
 
 
 # ---------------------------------------------------------------- rotations

@@ -23,11 +23,11 @@ import numpy as np
 import scipy.sparse as sp
 import warp as wp
 
-from . import linalg
-from .assembly import PatternStack
-from .flexbody import FlexiblePlate, ReducedPlate, skew
-from .mesh import PlateMesh
-from .plate_fe import PlateFE
+from ..fe import linalg
+from ..fe.assembly import PatternStack
+from .bodies import FlexiblePlate, ReducedPlate, skew
+from ..fe.mesh import PlateMesh
+from ..fe.plate import PlateFE
 
 SYM_PAIRS = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
 

@@ -1,7 +1,7 @@
 """Validated cases: TOML loading, dotted-key overrides, serialisation (DESIGN.md section 1).
 
 A :class:`Case` is built from the TOML data of a case file (``raw``), validated as a whole:
-every section becomes a frozen dataclass (:mod:`thermoflex_warp.config_schema` holds the
+every section becomes a frozen dataclass (:mod:`thermoflex_warp.config.schema` holds the
 fields, defaults, units and checks).  A value the product refuses raises
 :class:`CaseError` naming the dotted key, the value and the allowed range.
 
@@ -20,11 +20,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 
-from .config_schema import (
+from .schema import (
     FLUX_NAMES, Attitude, CaseError, Coupling, Damping, Environment, Hub, Material, Orbit,
     Output, Plate, Solver, Structure, Thermal, build_section, check_name, check_string,
 )
-from .config_toml import DOTTED_KEY, dumps, parse_param, parse_set, parse_value, tomllib
+from .toml_text import DOTTED_KEY, dumps, parse_param, parse_set, parse_value, tomllib
 
 __all__ = [
     "Case", "CaseError", "load_case", "list_cases", "parse_set", "parse_param", "parse_value",

@@ -43,9 +43,9 @@ def write_checkpoint(sim, directory, partial_results, t_end=None):
 
 def resume(directory, device=None):
     """A :class:`~thermoflex_warp.simulation.Simulation` restored from ``directory``'s last checkpoint."""
-    from .config import CaseError, load_case
-    from .dynamics import MechState
-    from .simulation import Simulation
+    from ..config.case import CaseError, load_case
+    from ..solvers.structural import MechState
+    from ..simulation import Simulation
     d = Path(directory)
     if not (d / "checkpoint.npz").exists() or not (d / "case.toml").exists():
         raise CaseError("--resume", str(d), "a run directory with checkpoint.npz and case.toml "

@@ -70,7 +70,7 @@ def versions() -> dict:
     import scipy
     import warp
 
-    from . import __version__
+    from .. import __version__
     out = {"thermoflex_warp": __version__, "warp": warp.__version__, "numpy": np.__version__,
            "scipy": scipy.__version__, "python": platform.python_version()}
     try:

@@ -3,8 +3,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .structure import Structure
-from .warp_setup import resolve_device
+from ..structure.system import Structure
+from ..warp_setup import resolve_device
 
 
 def _lowest(K, M, count, shift):
@@ -14,7 +14,7 @@ def _lowest(K, M, count, shift):
         from scipy.linalg import eigh
         lam = eigh(K.toarray(), M.toarray(), eigvals_only=True)
         return np.sort(lam)[:k]
-    from . import linalg
+    from ..fe import linalg
     lu = linalg.factorize((K - shift * M).tocsc())
     OPinv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
     lam = spla.eigsh(K.tocsc(), k=k, M=M.tocsc(), sigma=shift, which="LM", OPinv=OPinv, return_eigenvectors=False)
@@ -33,7 +33,7 @@ def free_floating_frequencies(structure: Structure, count=6):
 
 def modes(case, count=6, device=None):
     """{'plate_clamped_hz': [[...] per plate], 'free_floating_hz': [...]} natural frequencies [Hz]."""
-    from .config import load_case
+    from ..config.case import load_case
     case = load_case(case)
     device = resolve_device(device or "cpu")
     st = Structure(case, device)

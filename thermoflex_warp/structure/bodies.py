@@ -45,7 +45,7 @@ class FlexiblePlate:
         for row in self.S:
             for m in row:
                 m.eliminate_zeros()
-        from .assembly import PatternStack
+        from ..fe.assembly import PatternStack
         self.S_stack = PatternStack([self.S[i][j] for i in range(3) for j in range(3)])
         mom = fe.moments[:, f]
         self.Sbar = np.stack([mom[0] * (dirs == i) for i in range(3)])      # int rho N_i
@@ -163,7 +163,7 @@ class ReducedPlate(FlexiblePlate):
         self.nf = Phi.shape[1]
         self.C, self.root, self.rP = full.C, full.root, full.rP
         self.S = [[sp.csr_matrix(Phi.T @ (full.S[i][j] @ Phi)) for j in range(3)] for i in range(3)]
-        from .assembly import PatternStack
+        from ..fe.assembly import PatternStack
         self.S_stack = PatternStack([self.S[i][j] for i in range(3) for j in range(3)])
         self.Sbar = full.Sbar @ Phi
         self.B0 = full.B0 @ Phi
@@ -187,12 +187,12 @@ class ReducedPlate(FlexiblePlate):
 
     def project_device(self, f_full) -> np.ndarray:
         """Phi^T f for a device full-mesh load vector (only the N modal loads cross to the host)."""
-        from .kernels import reduced as kr
+        from ..kernels import reduced as kr
         return kr.project(self._basis, f_full, self._partial, self._y, self.fe.device).numpy().copy()
 
     def slopes_device(self, q, out):
         """(w, w_x, w_y, w_xy) per node of the modal coordinates q into the device array out (n_nodes, 4)."""
-        from .kernels import reduced as kr
+        from ..kernels import reduced as kr
         self._q.assign(np.ascontiguousarray(q, dtype=np.float64))
         return kr.expand_slopes(self._basis, self._q, out, self.fe.device)
 

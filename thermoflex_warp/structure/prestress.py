@@ -23,8 +23,8 @@ import numpy as np
 import scipy.sparse as sp
 import warp as wp
 
-from .kernels import plate as kp
-from .kernels import reduced as kr
+from ..kernels import plate as kp
+from ..kernels import reduced as kr
 
 
 def point_operators(fe, st=None):

@@ -19,11 +19,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.sparse as sp
 
-from . import linalg
-from .attitude import matrix_to_rotvec, rotvec_to_matrix
-from .flexbody import skew
+from ..fe import linalg
+from ..environment.attitude import matrix_to_rotvec, rotvec_to_matrix
+from ..structure.bodies import skew
 from .integrator import ConvergenceError, same_step
-from .timing import timed
+from ..timing import timed
 
 
 @dataclass(frozen=True)
@@ -101,7 +101,7 @@ class MechState:
 
 
 class StructuralStepper:
-    """Time stepping of a :class:`~thermoflex_warp.structure.Structure`.
+    """Time stepping of a :class:`~thermoflex_warp.structure.system.Structure`.
 
     ``attitude`` is "free", "controlled" (``torque(t, A, w) -> tau``) or "prescribed"
     (``profile(t) -> (A, w, w')``; the hub centre is then held at the origin).

@@ -24,20 +24,20 @@ w, T_d the tip temperature difference [K]:
 import numpy as np
 import warp as wp
 
-from . import linalg
-from .config import CaseError, load_case
+from ..fe import linalg
+from ..config.case import CaseError, load_case
 
 
 class StabilityModel:
     def __init__(self, case, device=None):
-        from .simulation import Simulation
+        from ..simulation import Simulation
         case = load_case(case)
         self.case = case
         att = {"attitude.mode": "prescribed", "attitude.profile": "inertial"}
         if case.attitude.mode != "prescribed" or case.attitude.profile != "inertial":
             # the hub held at the case's initial attitude
-            from .attitude import matrix_to_quat, resolve_attitude
-            from .orbit import Orbit
+            from ..environment.attitude import matrix_to_quat, resolve_attitude
+            from ..environment.orbit import Orbit
             A0, _ = resolve_attitude(case.attitude.initial, Orbit.from_case(case), 0.0)
             att["attitude.initial"] = list(matrix_to_quat(A0))
         self.sim = Simulation(case.override(att), device=device)
@@ -209,7 +209,7 @@ def perturbed_steady_run(case, amplitude=1e-3, device=None):
     analysis (temperatures T*, static deflection q*, hub held) plus a first-mode deflection whose
     largest component is ``amplitude`` [m].  Returns (simulation, mode shape phi, q*): the transient
     that the stability analysis predicts, for growth-rate checks and the damping study."""
-    from .simulation import Simulation
+    from ..simulation import Simulation
     model = StabilityModel(case, device)
     T_ss, q_ss = model.steady()
     sim = Simulation(model.case.override({"attitude.mode": "prescribed", "attitude.profile": "inertial",
@@ -228,5 +228,5 @@ def perturbed_steady_run(case, amplitude=1e-3, device=None):
 
 
 def _quat(A):
-    from .attitude import matrix_to_quat
+    from ..environment.attitude import matrix_to_quat
     return matrix_to_quat(A)

@@ -7,8 +7,8 @@ import numpy as np
 import scipy.sparse as sp
 import warp as wp
 
-from .kernels import assembly as kasm
-from .timing import timed
+from ..kernels import assembly as kasm
+from ..timing import timed
 
 
 def _gather_map(target: np.ndarray, n_out: int):

@@ -5,10 +5,10 @@ Attitude modes (DESIGN.md section 2): ``free`` (no external torque), ``prescribe
 on the hub towards ``target``).
 """
 
-from . import linalg
-from .attitude import matrix_to_quat, resolve_attitude, rotation_angle_deg
-from .dynamics import SecondOrderAlpha, StructuralStepper, pd_torque
-from .structure import Structure
+from ..fe import linalg
+from ..environment.attitude import matrix_to_quat, resolve_attitude, rotation_angle_deg
+from .structural import SecondOrderAlpha, StructuralStepper, pd_torque
+from ..structure.system import Structure
 
 
 

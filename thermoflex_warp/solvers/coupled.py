@@ -17,8 +17,8 @@ at the same instants); see docs/coupling.md for why this form was chosen.  With 
 import numpy as np
 import warp as wp
 
-from .attitude import matrix_to_rotvec, rotvec_to_matrix
-from .heating import heating_view
+from ..environment.attitude import matrix_to_rotvec, rotvec_to_matrix
+from ..environment.heating import heating_view
 from .integrator import ConvergenceError
 
 

@@ -9,7 +9,7 @@ cell data the absorbed fluxes [W/m^2] (element means of the quadrature values).
 """
 import numpy as np
 
-from .heating import FLUX_NAMES
+from ..environment.heating import FLUX_NAMES
 
 
 def static_arrays(sim):

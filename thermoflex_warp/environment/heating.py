@@ -10,9 +10,9 @@ Which normal and attitude the heating sees (DESIGN.md section 2):
 import numpy as np
 import warp as wp
 
-from .kernels import heating as kh
-from .mesh import PlateMesh
-from .timing import timed
+from ..kernels import heating as kh
+from ..fe.mesh import PlateMesh
+from ..timing import timed
 
 COUPLING_MODELS = ("full", "rigid-thermal", "uncoupled")
 FLUX_NAMES = ("solar_top", "solar_bottom", "albedo_top", "albedo_bottom", "ir_top", "ir_bottom")
@@ -61,7 +61,7 @@ class PlateHeating:
         self._pout = wp.zeros((len(pts), kh.NFLUX), dtype=wp.float64, device=self.device)
 
     def params(self, env, A: np.ndarray, deformed: bool) -> kh.HeatingParams:
-        """Kernel parameters for an :class:`~thermoflex_warp.orbit.Environment` and hub attitude A."""
+        """Kernel parameters for an :class:`~thermoflex_warp.environment.orbit.Environment` and hub attitude A."""
         R = np.asarray(A) @ self.mesh.C_BP
         return kh.make_params(R=R, sun=env.sun, nadir=-np.asarray(env.r_hat), f_sun=env.f_sun,
                               albedo_factor=env.albedo_factor, H=env.H, solar_flux=self.S,

@@ -1,0 +1,8 @@
+"""The case: validated dataclasses (schema.py), TOML text in and out (toml_text.py), loading,
+overrides and checks (case.py)."""
+from ..errors import CaseError
+from .case import Case, case_to_toml, check_time_step, list_cases, load_case, time_step_limit
+from .toml_text import parse_param, parse_set
+
+__all__ = ["Case", "CaseError", "case_to_toml", "check_time_step", "list_cases", "load_case", "parse_param",
+           "parse_set", "time_step_limit"]
