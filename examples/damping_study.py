@@ -18,12 +18,12 @@ from thermoflex_warp.analysis.stability import StabilityModel, perturbed_steady_
 def transient(case, b_K, t_end, device="cpu"):
     """Tip deflection about the steady state [m] of a coupled run from a perturbed steady state."""
     sim, _, q_ss = perturbed_steady_run(case.override({"damping.rayleigh_stiffness": b_K}), device=device)
-    mech = sim.mech
+    structure = sim.model.structure
     dt, t, tip = case.solver.dt, [], []
-    for k in range(int(round(t_end / dt))):
-        sim.coupled.step(dt, k + 1)
-        t.append(mech.state.t)
-        tip.append(mech.structure.tip_deflections(mech.state.q - q_ss)[0])
+    for _ in range(int(round(t_end / dt))):
+        s = sim.step(dt)
+        t.append(s.t)
+        tip.append(structure.tip_deflections(s.q - q_ss)[0])
     return np.array(t), np.array(tip)
 
 

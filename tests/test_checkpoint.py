@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from thermoflex_warp import load_case, load_results
-from thermoflex_warp.io.checkpoint import resume
 from thermoflex_warp.simulation import Simulation
 
 
@@ -30,7 +29,7 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path, kind):
     t_end, t_stop = (1200.0, 500.0) if kind == "thermal-only" else (3.0, 1.6)
     full = Simulation(case, **flags).run(t_end=t_end, progress=False)
     Simulation(case, **flags).run(t_end=t_stop, progress=False, checkpoint_dir=tmp_path)
-    sim = resume(tmp_path)
+    sim = Simulation.resume(tmp_path)
     assert sim.kind == kind and 0 < sim.t < t_stop
     res = sim.run(t_end=t_end, progress=False, checkpoint_dir=tmp_path)
     assert set(res.keys()) == set(full.keys())

@@ -16,12 +16,11 @@ def test_boley_sudden_heating_amplitude():
     (h/tau)^2 ~ 4e-3 in the thermal rise) and the sampling of the extremes ((w h)^2/8)."""
     case = load_case("boley")
     sim = Simulation(case)
-    sim.prepare()
-    fe = sim.mech.structure.bodies[0].fe
+    fe = sim.model.structure.bodies[0].fe
     f, V = fe.clamped_modes(1)
     w1 = 2 * np.pi * f[0]
     phi = V[fe.free, 0]
-    M = sim.mech.structure.M_ff
+    M = sim.model.structure.M_ff
     pl, mat = case.plates[0], case.material_of(0)
     tau = mat.density * mat.specific_heat * pl.thickness ** 2 / (12 * mat.conductivity_z)
     assert 0.5 < w1 * tau < 1.2
@@ -32,10 +31,10 @@ def test_boley_sudden_heating_amplitude():
     p1 = phi @ fe.thermal_load(T)[fe.free] / w1 ** 2
     etas, times = [], []
     dt = case.solver.dt
-    for k in range(int(round(case.solver.t_end / dt))):
-        sim.coupled.step(dt, k + 1)
-        times.append(sim.mech.state.t)
-        etas.append(phi @ (M @ sim.mech.state.q))
+    for _ in range(int(round(case.solver.t_end / dt))):
+        s = sim.step(dt)
+        times.append(s.t)
+        etas.append(phi @ (M @ s.q))
     t, eta = np.array(times), np.array(etas)
     osc = eta - p1 * (1 - np.exp(-t / tau))
     late = t > 6 * tau
@@ -83,22 +82,28 @@ def test_full_model_departs_when_slopes_matter():
 
 
 def test_later_passes_start_the_thermal_newton_from_the_previous_pass():
-    """coupled.CoupledStep: pass k > 1 of a step gives the thermal Newton the V_{n+1} of pass k - 1
+    """solvers.coupled.CoupledSolver: pass k > 1 of a step gives the thermal Newton the V_{n+1} of pass k - 1
     as its start (the fixed point is the same; Newton's tolerance decides the result), and the
     first pass starts from V_n. With the full model's feedback the step takes several passes, and
     the later ones then need a single thermal Newton iteration."""
     case = load_case("leo-solar-array").override({"plate.0.mesh": [4, 2], "coupling.model": "full",
                                                   "attitude.angular_velocity": [0.0, 0.03, 0.01]})
     sim = Simulation(case)
-    sim.prepare()
-    calls, inner = [], sim.thermal_step
+    calls = []
 
-    def spy(T, V, t, dt, fluxes_at, step_index=None, V_guess=None):
-        out = inner(T, V, t, dt, fluxes_at, step_index=step_index, V_guess=V_guess)
-        calls.append((V_guess, out[1], out[2]))
-        return out
-    sim.thermal_step = spy
-    sim.coupled.step(case.solver.dt, 1)
+    class Spy:                      # the solver's thermal step, with its calls noted
+        def __init__(self, inner):
+            self.inner = inner
+
+        def __getattr__(self, name):
+            return getattr(self.inner, name)
+
+        def __call__(self, T, V, t, dt, fluxes_at, step_index=None, V_guess=None):
+            out = self.inner(T, V, t, dt, fluxes_at, step_index=step_index, V_guess=V_guess)
+            calls.append((V_guess, out[1], out[2]))
+            return out
+    sim.solver.thermal = Spy(sim.solver.thermal)
+    sim.step()
     assert len(calls) >= 2
     assert calls[0][0] is None
     for (_, V_prev, _), (guess, _, iters) in zip(calls, calls[1:]):

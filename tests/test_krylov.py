@@ -11,32 +11,49 @@ import pytest
 import scipy.sparse.linalg as spla
 
 from thermoflex_warp import load_case
+from thermoflex_warp.model import build_model
 from thermoflex_warp.simulation import Simulation
-from thermoflex_warp.solvers.thermal_krylov import KrylovThermalStepper
+from thermoflex_warp.solvers.thermal import ThermalStep
 
 TOL = 1e-10
 
 
+class _Thermal:
+    """A thermal-only model, its initial state, the rigid satellite's fluxes and the host residual."""
+
+    def __init__(self, device, mesh=(12, 6)):
+        case = load_case("leo-solar-array").override({"plate.0.mesh": list(mesh)})
+        self.model = build_model(case, device=device, kind="thermal-only")
+        s = self.model.initial_state()
+        self.T, self.V = s.T, s.V
+        self.thermal = self.model.thermal
+        self.integrator = self.model.thermal_scheme
+        self._scale = self.thermal.scale()
+        self.device = self.model.device
+
+    def _fluxes_factory(self):
+        return self.model.flux_function()
+
+    def krylov(self):
+        return ThermalStep(self.model, "krylov")
+
+
 def _thermal_sim(device, mesh=(12, 6)):
-    over = {"plate.0.mesh": list(mesh)}
-    case = load_case("leo-solar-array").override(over)
-    sim = Simulation(case, device=device, thermal_only=True)
-    sim.prepare()
-    return sim
+    return _Thermal(device, mesh)
 
 
 @pytest.mark.parametrize("dt", [0.05, 10.0])
 def test_krylov_step_equals_direct_step(device, dt):
     """Two steps (one over the eclipse exit's rising flux) from the same state, krylov vs SuperLU."""
     sim = _thermal_sim(device)
-    kr = KrylovThermalStepper(sim.thermal, sim.integrator, sim.device)
+    kr = sim.krylov()
     fl = sim._fluxes_factory()
     res = lambda T, t: sim.thermal.residual_tangent(T, fl(t))
     T, V, t = sim.T, sim.V, 25.0
     Td, Vd, Tk, Vk = T, V, T, V
     for k in range(2):
         Td, Vd, itd = sim.integrator.step(Td, Vd, t + k * dt, dt, sim.thermal.C, res, sim._scale, tol=TOL)
-        Tk, Vk, itk = kr.step(Tk, Vk, t + k * dt, dt, fl, tol=TOL)
+        Tk, Vk, itk = kr(Tk, Vk, t + k * dt, dt, fl, tol=TOL)
         ref = np.max(np.abs(sim._scale * Td))
         assert np.max(np.abs(sim._scale * (Td - Tk))) <= 10 * TOL * ref
         assert abs(itd - itk) <= 1
@@ -50,15 +67,15 @@ def test_newton_from_the_previous_pass_takes_one_iteration(device):
     the tolerance: one iteration, and the same step to the bound above (10 tol ref), for the
     direct and the Krylov step alike; from V_n (no guess) the same step takes more."""
     sim = _thermal_sim(device)
-    kr = KrylovThermalStepper(sim.thermal, sim.integrator, sim.device)
+    kr = sim.krylov()
     fl = sim._fluxes_factory()
     res = lambda T, t: sim.thermal.residual_tangent(T, fl(t))
     T, V, t, dt = sim.T, sim.V, 25.0, 10.0
     Td, Vd, itd = sim.integrator.step(T, V, t, dt, sim.thermal.C, res, sim._scale, tol=TOL)
     Td2, _, itd2 = sim.integrator.step(T, V, t, dt, sim.thermal.C, res, sim._scale, tol=TOL, V_guess=Vd)
-    Tk, Vk, itk = kr.step(T, V, t, dt, fl, tol=TOL)
-    Tk2, _, itk2 = kr.step(T, V, t, dt, fl, tol=TOL, V_guess=Vk)        # found on the device (identity)
-    Tk3, _, itk3 = kr.step(T, V, t, dt, fl, tol=TOL, V_guess=np.array(Vd))  # uploaded from the host
+    Tk, Vk, itk = kr(T, V, t, dt, fl, tol=TOL)
+    Tk2, _, itk2 = kr(T, V, t, dt, fl, tol=TOL, V_guess=Vk)        # found on the device (identity)
+    Tk3, _, itk3 = kr(T, V, t, dt, fl, tol=TOL, V_guess=np.array(Vd))  # uploaded from the host
     ref = np.max(np.abs(sim._scale * Td))
     assert itd > 1 and itk > 1
     assert itd2 == 1 and itk2 == 1 and itk3 == 1
@@ -155,12 +172,12 @@ def test_krylov_results_are_read_only():
     """The Krylov step keeps its result on the device and recognises it by identity, so the host
     copies it returns are read-only: an in-place edit fails loudly instead of being ignored."""
     sim = _thermal_sim("cpu")
-    kr = KrylovThermalStepper(sim.thermal, sim.integrator, sim.device)
-    T1, V1, _ = kr.step(sim.T, sim.V, 25.0, 0.05, sim._fluxes_factory(), tol=TOL)
+    kr = sim.krylov()
+    T1, V1, _ = kr(sim.T, sim.V, 25.0, 0.05, sim._fluxes_factory(), tol=TOL)
     with pytest.raises(ValueError):
         T1[0] += 1.0
-    T2, _, _ = kr.step(T1 + 1.0, V1, 25.05, 0.05, sim._fluxes_factory(), tol=TOL)   # a new array is uploaded
-    T3, _, _ = kr.step(T1, V1, 25.05, 0.05, sim._fluxes_factory(), tol=TOL)
+    T2, _, _ = kr(T1 + 1.0, V1, 25.05, 0.05, sim._fluxes_factory(), tol=TOL)   # a new array is uploaded
+    T3, _, _ = kr(T1, V1, 25.05, 0.05, sim._fluxes_factory(), tol=TOL)
     assert np.max(np.abs((T2 - T3)[0::2])) > 0.5
 
 

@@ -61,13 +61,12 @@ def test_transient_growth_matches_the_analysis(flutter):
     and the envelope fit leave 10 %."""
     case = load_case("thermal-flutter")
     sim, phi, q_ss = perturbed_steady_run(case)
-    mech = sim.mech
-    M = mech.structure.M_ff
+    M = sim.model.structure.M_ff
     dt, t, eta = case.solver.dt, [], []
-    for k in range(int(round(25.0 / dt))):
-        sim.coupled.step(dt, k + 1)
-        t.append(mech.state.t)
-        eta.append(phi @ (M @ (mech.state.q - q_ss)))
+    for _ in range(int(round(25.0 / dt))):
+        s = sim.step(dt)
+        t.append(s.t)
+        eta.append(phi @ (M @ (s.q - q_ss)))
     t, eta = np.array(t), np.array(eta)
     peaks = [i for i in range(1, len(eta) - 1) if abs(eta[i]) >= abs(eta[i - 1]) and abs(eta[i]) >= abs(eta[i + 1])
              and t[i] > 3.0]

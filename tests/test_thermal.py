@@ -54,7 +54,7 @@ def test_transient_reaches_the_steady_state(device):
     sim = Simulation(case, device=device, thermal_only=True)
     T_ss = sim.steady_temperatures(0.0)
     sim.run(progress=False)
-    np.testing.assert_allclose(sim.T[0::2], T_ss[0::2], rtol=1e-9)
+    np.testing.assert_allclose(sim.state.T[0::2], T_ss[0::2], rtol=1e-9)
 
 
 def test_lumped_radiative_cooling_in_shadow(device):
@@ -105,7 +105,7 @@ def test_through_thickness_gradient_and_its_time_constant(device):
     c = case.override({"solver.thermal_dt": 5 * tau1, "solver.t_end": 200 * tau1})
     sim = Simulation(c, device=device, thermal_only=True)
     sim.run(progress=False)
-    np.testing.assert_allclose(sim.T[1::2], T1_inf, rtol=1e-9)
+    np.testing.assert_allclose(sim.state.T[1::2], T1_inf, rtol=1e-9)
 
 
 def _manufactured_load(mesh, fun, n=4):
@@ -174,7 +174,7 @@ def test_root_conductance_1d_profile(device):
     T = sim.steady_temperatures(0.0)
     pl, mat = case.plates[0], case.material_of(0)
     q = pl.top_absorptivity * case.environment.solar_flux
-    x = sim.meshes[0].nodes[:, 0]
+    x = sim.model.meshes[0].nodes[:, 0]
     L, kh = pl.length, mat.conductivity * pl.thickness
     ref = T_hub + q * L / G + q / kh * (L * x - 0.5 * x ** 2)
     np.testing.assert_allclose(T[0::2], ref, rtol=1e-10)

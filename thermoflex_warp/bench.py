@@ -134,11 +134,10 @@ def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
     label = f"{nx}x{ny} {kind}"
     t0 = time.perf_counter()
     sim = Simulation(case, device=device)
-    sim.prepare()
     setup = time.perf_counter() - t0
     _stage(f"{label}: setup {setup:.1f} s")
     t0 = time.perf_counter()
-    sim.coupled.step(case.solver.dt, 1)
+    sim.step()
     _stage(f"{label}: warm-up step {time.perf_counter() - t0:.1f} s")
     timing.enable(device)
     prof = None
@@ -147,17 +146,17 @@ def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
         prof = cProfile.Profile()
         prof.enable()
     t0 = time.perf_counter()
-    for k in range(steps):
-        sim.coupled.step(case.solver.dt, k + 2)
+    for _ in range(steps):
+        sim.step()
     out = _split((time.perf_counter() - t0) / steps, steps)
     timing.disable()
     if prof is not None:
         prof.disable()
         _write_profile(prof, profile, f"step-{nx}x{ny}-{kind}")
     out["setup_s"] = setup
-    out["passes"] = sim.coupled.last_outer
-    if sim.krylov is not None:
-        out["cg_iterations"] = sim.krylov.last_cg_iterations
+    out["passes"] = sim.solver.passes
+    if linear_solver == "krylov":
+        out["cg_iterations"] = sim.solver.thermal.last_cg_iterations
     return out
 
 
@@ -217,18 +216,17 @@ def _flux_timing(mesh, plate, env, envi, device, batch=20):
 def _thermal_step_timing(nx, ny, device, steps, linear_solver):
     """Thermal-only steps at the structural dt (the heating and the T0/T1 Newton), for the
     Krylov-against-direct comparison on the same mesh and device."""
+    from dataclasses import replace
+
     from .simulation import Simulation
     case = _case(nx, ny, 0, linear_solver).override({"solver.thermal_dt": 0.05})
     sim = Simulation(case, device=device, thermal_only=True)
-    sim.prepare()
-    with wp.ScopedDevice(sim.device):
-        sim.t = 30.0                  # in sunlight, past the eclipse exit
-        sim._step(0.05)
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            sim._step(0.05)
-            sim.t += 0.05
-        return (time.perf_counter() - t0) / steps
+    sim.state = replace(sim.state, t=30.0)        # in sunlight, past the eclipse exit
+    sim.step()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim.step()
+    return (time.perf_counter() - t0) / steps
 
 
 PARTS = ("assembly", "skfem", "flux", "thermal", "full", "reduced")

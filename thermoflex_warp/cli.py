@@ -105,12 +105,12 @@ def cmd_run(args):
 
 
 def cmd_resume(args):
-    from .io.checkpoint import resume
     from .config.case import CaseError
+    from .simulation import Simulation
     if args.case or args.sets or args.thermal_only or args.mechanical_only or args.coupling:
         raise CaseError("--resume", args.resume, "no CASE, --set, --coupling or run kind: the case is read back from DIR")
-    sim = resume(args.resume, device=args.device)
-    print(f"thermoflex: resuming {sim.case.name} ({sim.kind}) at t = {sim.t:.6g} s, step {sim.step_index}",
+    sim = Simulation.resume(args.resume, device=args.device)
+    print(f"thermoflex: resuming {sim.case.name} ({sim.kind}) at t = {sim.t:.6g} s, step {sim.state.step}",
           file=sys.stderr)
     return _run_and_save(sim, sim.case, Path(args.resume), args)
 

@@ -62,7 +62,6 @@ def run(name, tmp_dir=None):
     """The arrays of results.npz of one regression run (RUNS or RESUMED)."""
     import warnings
 
-    from thermoflex_warp.io.checkpoint import resume
     from thermoflex_warp.simulation import Simulation
     warnings.simplefilter("ignore")
     if name in RESUMED:
@@ -70,7 +69,7 @@ def run(name, tmp_dir=None):
         flags, t_end = flags_of(base)
         case = case_of(base).override({"output.checkpoint_every": 2})
         Simulation(case, **flags).run(t_end=t_stop, progress=False, checkpoint_dir=tmp_dir)
-        res = resume(tmp_dir).run(t_end=t_end, progress=False, checkpoint_dir=tmp_dir)
+        res = Simulation.resume(tmp_dir).run(t_end=t_end, progress=False, checkpoint_dir=tmp_dir)
         return dict(res.arrays)
     flags, t_end = flags_of(name)
     return dict(Simulation(case_of(name), **flags).run(t_end=t_end, progress=False).arrays)

@@ -24,52 +24,53 @@ w, T_d the tip temperature difference [K]:
 import numpy as np
 import warp as wp
 
-from ..fe import linalg
 from ..config.case import CaseError, load_case
+from ..environment.attitude import matrix_to_quat, resolve_attitude
+from ..environment.orbit import Orbit
+from ..fe import linalg
+from ..model import build_model
 
 
 class StabilityModel:
+    """The linearised coupled system about the steady sunlit state of a case (hub held)."""
+
     def __init__(self, case, device=None):
-        from ..simulation import Simulation
         case = load_case(case)
         self.case = case
         att = {"attitude.mode": "prescribed", "attitude.profile": "inertial"}
         if case.attitude.mode != "prescribed" or case.attitude.profile != "inertial":
             # the hub held at the case's initial attitude
-            from ..environment.attitude import matrix_to_quat, resolve_attitude
-            from ..environment.orbit import Orbit
             A0, _ = resolve_attitude(case.attitude.initial, Orbit.from_case(case), 0.0)
             att["attitude.initial"] = list(matrix_to_quat(A0))
-        self.sim = Simulation(case.override(att), device=device)
-        self.env = self.sim.orbit.environment(0.0)
+        self.model = build_model(case.override(att), device)
+        self.env = self.model.orbit.environment(0.0)
         if self.env.f_sun < 1.0:
             raise CaseError("orbit.phase_deg", case.orbit.phase_deg,
                             f"a sunlit orbit position (illumination there is {self.env.f_sun:.3g})")
-        self.st = self.sim.mech.structure
-        self.A = self.sim.attitude.A0
-        self.deformed = self.sim.coupling == "full"
+        self.st = self.model.structure
+        self.A = self.model.attitude.A0
+        self.deformed = self.model.coupling == "full"
         self.nf = self.st.nf
-        self.nt = self.sim.thermal.n_dofs
+        self.nt = self.model.thermal.n_dofs
 
     # ------------------------------------------------------------------ pieces
     def fluxes(self, q):
-        sim = self.sim
-        slopes = sim.coupled.slopes(q) if self.deformed else [None] * len(sim.heaters)
-        return [h.element_fluxes(h.params(self.env, self.A, self.deformed), sl) for h, sl in zip(sim.heaters, slopes)]
+        """Device fluxes at the frozen orbit position (t = 0) with the hub held, plates deflected by q."""
+        return self.model.fluxes(0.0, self.A, q)
 
     def residual(self, T, q):
-        with wp.ScopedDevice(self.sim.device):
-            F, J = self.sim.thermal.residual_tangent(T, self.fluxes(q))
+        with wp.ScopedDevice(self.model.device):
+            F, J = self.model.thermal.residual_tangent(T, self.fluxes(q))
         return F, J
 
     def steady(self, iterations=8):
-        sim = self.sim
+        model = self.model
         q = np.zeros(self.nf)
-        T = sim.T.copy()
+        T = model.thermal.initial(float(model.case.thermal.initial_temperature))
         for _ in range(iterations):
-            with wp.ScopedDevice(sim.device):
-                T = sim.thermal.solve_steady(self.fluxes(q), T)
-            f_T, Kg_T = sim.coupled.thermal_loads(T)
+            with wp.ScopedDevice(model.device):
+                T = model.thermal.solve_steady(self.fluxes(q), T)
+            f_T, Kg_T = model.thermal_loads(T)
             Kt = self.st.K_ff if Kg_T is None else self.st.K_ff + Kg_T
             q_new = linalg.solve(Kt, f_T)
             done = np.max(np.abs(q_new - q)) <= 1e-10 * max(np.max(np.abs(q_new)), 1e-12)
@@ -92,16 +93,16 @@ class StabilityModel:
                 dq[j] += eps
                 Rq[:, j] = (self.residual(T, dq)[0] - F0) / eps
         self.R_q = Rq
-        f0, _ = self.sim.coupled.thermal_loads(T)
+        f0, _ = self.model.thermal_loads(T)
         B = np.zeros((self.nf, self.nt))
         for i in range(self.nt):
             dT = T.copy()
             dT[i] += 1.0
-            B[:, i] = self.st.thermal_loads(self.sim.thermal.split(dT)) - f0
+            B[:, i] = self.st.thermal_loads(self.model.thermal.split(dT)) - f0
         self.B = B
         self.M = self.st.M_ff.toarray()
         self.K = self.Kt.toarray()
-        self.C = self.sim.thermal.C.toarray()
+        self.C = self.model.thermal.C.toarray()
 
     def system(self, a_M, b_K):
         n, m = self.nf, self.nt
@@ -124,10 +125,10 @@ class StabilityModel:
 
     # ------------------------------------------------------------------ single mode
     def tip_dT(self, T):
-        sim = self.sim
-        nodes, wts = sim._tips[0]
-        Tp = sim.thermal.split(T)[0]
-        return sim.plates[0].section.h * float(wts @ Tp[2 * nodes + 1])
+        model = self.model
+        nodes, wts = model.tips[0]
+        Tp = model.thermal.split(T)[0]
+        return model.thermal.plates[0].section.h * float(wts @ Tp[2 * nodes + 1])
 
     def single_mode(self, a_M, b_K, omega_hint):
         fe = self.st.bodies[0].fe
@@ -136,19 +137,20 @@ class StabilityModel:
         w = 2 * np.pi * freqs[k]
         phi = np.zeros(self.nf)
         phi[:self.st.bodies[0].nf] = V[fe.free, k]
-        h = self.sim.plates[0].section.h
+        plate0 = self.model.thermal.plates[0]
+        h = plate0.section.h
         dT = np.zeros(self.nt)
-        dT[1:self.sim.plates[0].n_dofs:2] = 1.0 / h          # T_d = h T1 = 1 K everywhere on plate 0
+        dT[1:plate0.n_dofs:2] = 1.0 / h          # T_d = h T1 = 1 K everywhere on plate 0
         p = phi @ (self.B @ dT) / w ** 2
         dT_ss = np.linalg.solve(self.J_T, -(self.R_q @ phi))
         dTd_dq = self.tip_dT(dT_ss)
         # the modal thermal force of the steady temperature change that a unit modal deflection
         # causes (its whole field, not only the tip's): w^2 (1 + K) is the quasi-static stiffness
         K = -(phi @ (self.B @ dT_ss)) / w ** 2
-        nodes, wts = self.sim._tips[0]
-        Tp = self.sim.thermal.split(self.T)[0]
+        nodes, wts = self.model.tips[0]
+        Tp = self.model.thermal.split(self.T)[0]
         T0, T1 = float(wts @ Tp[2 * nodes]), float(wts @ Tp[2 * nodes + 1])
-        sec = self.sim.plates[0].section
+        sec = plate0.section
         tau = sec.gradient_time_constant(T0 + 0.5 * h * T1, T0 - 0.5 * h * T1)
         zeta = 0.5 * (a_M / w + b_K * w)
         roots = np.roots([tau, 1 + 2 * zeta * w * tau, 2 * zeta * w + w * w * tau, w * w * (1 + K)])
@@ -210,23 +212,13 @@ def perturbed_steady_run(case, amplitude=1e-3, device=None):
     largest component is ``amplitude`` [m].  Returns (simulation, mode shape phi, q*): the transient
     that the stability analysis predicts, for growth-rate checks and the damping study."""
     from ..simulation import Simulation
-    model = StabilityModel(case, device)
-    T_ss, q_ss = model.steady()
-    sim = Simulation(model.case.override({"attitude.mode": "prescribed", "attitude.profile": "inertial",
-                                          "attitude.initial": list(_quat(model.A))}), device=device)
-    sim.T = T_ss.copy()
-    sim.prepare()
-    mech = sim.mech
-    mech.start_in_thermal_equilibrium(*sim.coupled.thermal_loads(T_ss))
-    fe = mech.structure.bodies[0].fe
+    stab = StabilityModel(case, device)
+    T_ss, q_ss = stab.steady()
+    sim = Simulation(stab.model.case.override({"attitude.mode": "prescribed", "attitude.profile": "inertial",
+                                               "attitude.initial": list(matrix_to_quat(stab.A))}), device=device)
+    fe = sim.model.structure.bodies[0].fe
     _, V = fe.clamped_modes(1)
-    phi = np.zeros(mech.structure.nf)
+    phi = np.zeros(sim.model.structure.nf)
     phi[:fe.free.size] = V[fe.free, 0]
-    mech.state = mech.stepper.initial_state(mech.attitude.A0, mech.attitude.omega0,
-                                            mech.state.q + amplitude * phi / np.abs(phi).max())
+    sim.state = sim.model.initial_state(T=T_ss.copy(), q_offset=amplitude * phi / np.abs(phi).max())
     return sim, phi, q_ss
-
-
-def _quat(A):
-    from ..environment.attitude import matrix_to_quat
-    return matrix_to_quat(A)

@@ -1,7 +1,7 @@
 """Nodal fields for ParaView (``[output] fields = true``).
 
-Recorded with the other series (arrays ``nodal_*_plate{i}`` in results.npz, one row per
-record) and written by :func:`write_xdmf` as an XDMF time series (``fields.xdmf`` + HDF5,
+Recorded with the other series (arrays ``nodal_*_plate{i}``, ``element_flux_plate{i}`` and the
+static ``mesh_*_plate{i}`` in results.npz: rows of ``io.results.ARRAYS``) and written by :func:`write_xdmf` as an XDMF time series (``fields.xdmf`` + HDF5,
 through meshio) of every plate as quadrilaterals at its deformed position in hub axes [m]:
 point data T0 [K], T1 [K/m], T_top, T_bottom [K], displacement [m, hub axes] (ParaView's
 "Warp By Vector" shows the deformed plates);
@@ -10,33 +10,6 @@ cell data the absorbed fluxes [W/m^2] (element means of the quadrature values).
 import numpy as np
 
 from ..environment.heating import FLUX_NAMES
-
-
-def static_arrays(sim):
-    """Undeformed node positions (hub axes), connectivity, plate axes and thickness of each plate."""
-    out = {}
-    for i, (m, pl) in enumerate(zip(sim.meshes, sim.case.plates)):
-        out[f"mesh_nodes_plate{i}"] = m.to_hub(m.nodes)
-        out[f"mesh_cells_plate{i}"] = m.connectivity.astype(np.int64)
-        out[f"mesh_axes_plate{i}"] = m.C_BP
-        out[f"mesh_thickness_plate{i}"] = np.float64(pl.thickness)
-    return out
-
-
-def record(sim, rec, params=None, slopes=None):
-    """Append the nodal fields of the current state to ``rec``."""
-    if not sim.mechanical_only:
-        for i, Tp in enumerate(sim.thermal.split(sim.T)):
-            rec.setdefault(f"nodal_T0_plate{i}", []).append(Tp[0::2].copy())
-            rec.setdefault(f"nodal_T1_plate{i}", []).append(Tp[1::2].copy())
-        if params is not None:
-            for i, (h, prm, sl) in enumerate(zip(sim.heaters, params, slopes)):
-                rec.setdefault(f"element_flux_plate{i}", []).append(h.host_fluxes(h.element_fluxes(prm, sl)).mean(axis=1))
-    if sim.mech is not None:
-        st = sim.mech.structure
-        for i, (b, qp) in enumerate(zip(st.bodies, st.split(sim.mech.state.q))):
-            U = b.nodal(qp)
-            rec.setdefault(f"nodal_displacement_plate{i}", []).append(U[:, [4, 5, 0]].copy())
 
 
 def write_xdmf(results, path):

@@ -10,31 +10,109 @@ import os
 import platform
 from pathlib import Path
 
+from dataclasses import dataclass
+from typing import Callable
+
 import numpy as np
 
-# name -> (unit, shape, meaning); "plate" = last axis indexes the plates.
+THERMAL = ("coupled", "thermal-only")          # run kinds with temperatures and fluxes
+MECHANICAL = ("coupled", "mechanical-only")     # run kinds with a flexible structure
+ALL = ("coupled", "thermal-only", "mechanical-only")
+
+
+@dataclass(frozen=True)
+class Array:
+    """One array of results.npz: its unit, shape and meaning (summary.json lists them), the run
+    kinds that record it, and how the recorder computes one row of it from a record point ``r``
+    (``recorder.RecordPoint``: the model and the state at one record time, with the quantities
+    that several arrays share computed once).  ``per_plate``: one array a plate, named with its
+    index for ``{i}``, ``value(r, i)``.  ``option = "fields"``: only with ``[output] fields``.
+    ``static``: written once (no time axis), ``value(r, i)`` of the model alone."""
+
+    unit: str
+    shape: str
+    meaning: str
+    kinds: tuple = ALL
+    value: Callable | None = None
+    per_plate: bool = False
+    option: str | None = None
+    static: bool = False
+    dtype: str = "float64"
+
+    def names(self, name, n_plates):
+        return [name.format(i=i) for i in range(n_plates)] if self.per_plate else [name]
+
+
+#: every array of results.npz; "plate" = last axis indexes the plates.  Adding an output array is
+#: adding a row here (and, where no quantity of the record point gives it yet, a property there).
 ARRAYS = {
-    "time": ("s", "(time,)", "time since the start of the run"),
-    "tip_deflection": ("m", "(time, plate)", "normal deflection at the free-edge midpoint, plate axes"),
-    "tip_temperature_mean": ("K", "(time, plate)", "T0 at the free-edge midpoint"),
-    "tip_temperature_difference": ("K", "(time, plate)", "T_top - T_bottom = h T1 at the free-edge midpoint"),
-    "tip_flux_solar": ("W/m^2", "(time, 2, plate)", "absorbed direct sunlight as heat, face axis (top, bottom)"),
-    "tip_flux_albedo": ("W/m^2", "(time, 2, plate)", "absorbed Earth-reflected sunlight as heat, (top, bottom)"),
-    "tip_flux_ir": ("W/m^2", "(time, 2, plate)", "absorbed Earth infrared, (top, bottom)"),
-    "illumination": ("-", "(time,)", "illuminated fraction of the solar disc (0 umbra, 1 sunlit)"),
-    "temperature_max": ("K", "(time, plate)", "hottest face temperature over each plate's nodes"),
-    "temperature_min": ("K", "(time, plate)", "coldest face temperature over each plate's nodes"),
-    "attitude_quaternion": ("-", "(time, 4)", "[x, y, z, w], scalar last, maps hub axes to inertial axes"),
-    "angular_velocity": ("rad/s", "(time, 3)", "hub angular velocity, hub axes"),
-    "attitude_error_deg": ("deg", "(time,)", "rotation of the hub away from its nominal attitude"),
-    "angular_momentum": ("N m s", "(time, 3)", "total, about the system centre of mass, inertial axes"),
-    "linear_momentum": ("N s", "(time, 3)", "total linear momentum, inertial axes (zero: the frame follows the centre of mass)"),
-    "newton_iterations": ("-", "(time,)", "Newton iterations of the step that ended at this record"),
-    "nodal_T0_plate0": ("K", "(time, node)", "mean temperature at each node ([output] fields; one array per plate)"),
-    "nodal_T1_plate0": ("K/m", "(time, node)", "through-thickness gradient at each node"),
-    "nodal_displacement_plate0": ("m", "(time, node, 3)", "(u, v, w) at each node, plate axes"),
-    "element_flux_plate0": ("W/m^2", "(time, element, 6)", "absorbed fluxes, element means: solar, albedo, IR x (top, bottom)"),
+    "time": Array("s", "(time,)", "time since the start of the run", value=lambda r: r.t),
+    "tip_deflection": Array("m", "(time, plate)", "normal deflection at the free-edge midpoint, plate axes",
+                            MECHANICAL, lambda r: r.tip_deflections),
+    "attitude_quaternion": Array("-", "(time, 4)", "[x, y, z, w], scalar last, maps hub axes to inertial axes",
+                                 value=lambda r: r.quaternion),
+    "angular_velocity": Array("rad/s", "(time, 3)", "hub angular velocity, hub axes", value=lambda r: r.angular_velocity),
+    "attitude_error_deg": Array("deg", "(time,)", "rotation of the hub away from its nominal attitude",
+                                value=lambda r: r.attitude_error_deg),
+    "angular_momentum": Array("N m s", "(time, 3)", "total, about the system centre of mass, inertial axes",
+                              value=lambda r: r.angular_momentum),
+    "linear_momentum": Array("N s", "(time, 3)",
+                             "total linear momentum, inertial axes (zero: the frame follows the centre of mass)",
+                             MECHANICAL, lambda r: r.linear_momentum),
+    "newton_iterations": Array("-", "(time,)", "Newton iterations of the step that ended at this record",
+                               value=lambda r: r.iterations, dtype="int32"),
+    "illumination": Array("-", "(time,)", "illuminated fraction of the solar disc (0 umbra, 1 sunlit)",
+                          THERMAL, lambda r: r.environment.f_sun),
+    "tip_temperature_mean": Array("K", "(time, plate)", "T0 at the free-edge midpoint", THERMAL,
+                                  lambda r: r.tip_T0),
+    "tip_temperature_difference": Array("K", "(time, plate)", "T_top - T_bottom = h T1 at the free-edge midpoint",
+                                        THERMAL, lambda r: r.tip_dT),
+    "temperature_max": Array("K", "(time, plate)", "hottest face temperature over each plate's nodes", THERMAL,
+                             lambda r: r.face_extremes[0]),
+    "temperature_min": Array("K", "(time, plate)", "coldest face temperature over each plate's nodes", THERMAL,
+                             lambda r: r.face_extremes[1]),
+    "tip_flux_solar": Array("W/m^2", "(time, 2, plate)", "absorbed direct sunlight as heat, face axis (top, bottom)",
+                            THERMAL, lambda r: r.tip_fluxes[:, 0:2].T),
+    "tip_flux_albedo": Array("W/m^2", "(time, 2, plate)", "absorbed Earth-reflected sunlight as heat, (top, bottom)",
+                             THERMAL, lambda r: r.tip_fluxes[:, 2:4].T),
+    "tip_flux_ir": Array("W/m^2", "(time, 2, plate)", "absorbed Earth infrared, (top, bottom)", THERMAL,
+                         lambda r: r.tip_fluxes[:, 4:6].T),
+    "nodal_T0_plate{i}": Array("K", "(time, node)", "mean temperature at each node of plate i ([output] fields)",
+                               THERMAL, lambda r, i: r.plate_T(i)[0::2].copy(), per_plate=True, option="fields"),
+    "nodal_T1_plate{i}": Array("K/m", "(time, node)", "through-thickness gradient at each node of plate i",
+                               THERMAL, lambda r, i: r.plate_T(i)[1::2].copy(), per_plate=True, option="fields"),
+    "element_flux_plate{i}": Array("W/m^2", "(time, element, 6)",
+                                   "absorbed fluxes, element means: solar, albedo, IR x (top, bottom), plate i",
+                                   THERMAL, lambda r, i: r.element_fluxes(i), per_plate=True, option="fields"),
+    "nodal_displacement_plate{i}": Array("m", "(time, node, 3)", "(u, v, w) at each node of plate i, plate axes",
+                                         MECHANICAL, lambda r, i: r.nodal_displacement(i), per_plate=True,
+                                         option="fields"),
+    "mesh_nodes_plate{i}": Array("m", "(node, 3)", "undeformed node positions of plate i, hub axes",
+                                 value=lambda r, i: r.mesh(i).to_hub(r.mesh(i).nodes), per_plate=True,
+                                 option="fields", static=True),
+    "mesh_cells_plate{i}": Array("-", "(element, 4)", "node indices of each element of plate i (counter-clockwise "
+                                 "seen from the top face)", value=lambda r, i: r.mesh(i).connectivity,
+                                 per_plate=True, option="fields", static=True, dtype="int64"),
+    "mesh_axes_plate{i}": Array("-", "(3, 3)", "plate i's axes in hub axes: columns x (span), y, z (top normal); "
+                                "v_hub = axes @ v_plate", value=lambda r, i: r.mesh(i).C_BP, per_plate=True,
+                                option="fields", static=True),
+    "mesh_thickness_plate{i}": Array("m", "()", "thickness of plate i", value=lambda r, i: r.plate(i).thickness,
+                                     per_plate=True, option="fields", static=True),
 }
+
+
+def describe(name):
+    """The :class:`Array` row of a results array name (per-plate names matched by their pattern), or None."""
+    if name in ARRAYS:
+        return ARRAYS[name]
+    for pattern, row in ARRAYS.items():
+        if row.per_plate:
+            head, tail = pattern.split("{i}")
+            mid = name[len(head):len(name) - len(tail)] if name.startswith(head) and name.endswith(tail) else ""
+            if mid.isdigit():
+                return row
+    return None
+
 
 CONVENTIONS = {
     "inertial_axes": "orbit in the x-y plane; sun direction (cos beta, 0, sin beta); u = 0 orbit noon",
@@ -136,8 +214,9 @@ class Results:
         s = dict(self.meta)
         s["peaks"] = self.peaks()
         s["conventions"] = CONVENTIONS
-        s["arrays"] = {k: {"unit": ARRAYS[k][0], "shape": ARRAYS[k][1], "meaning": ARRAYS[k][2]}
-                       if k in ARRAYS else {"shape": str(v.shape)} for k, v in self.arrays.items()}
+        rows = {k: describe(k) for k in self.arrays}
+        s["arrays"] = {k: {"unit": r.unit, "shape": r.shape, "meaning": r.meaning} if r is not None
+                       else {"shape": str(v.shape)} for k, v in self.arrays.items() for r in [rows[k]]}
         return _jsonable(s)
 
     def save(self, directory, figure=True) -> Path:

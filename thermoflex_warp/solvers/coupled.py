@@ -15,90 +15,69 @@ at the same instants); see docs/coupling.md for why this form was chosen.  With 
 `uncoupled` model the heating does not depend on the structure and one pass is exact.
 """
 import numpy as np
-import warp as wp
 
 from ..environment.attitude import matrix_to_rotvec, rotvec_to_matrix
-from ..environment.heating import heating_view
-from .integrator import ConvergenceError
+from ..errors import ConvergenceError
+from ..state import State
+from .mechanical import mech_state, structural_stepper, with_mech
+from .thermal import ThermalStep
 
 
-class CoupledStep:
-    def __init__(self, sim, max_outer=12):
-        self.sim = sim
+class CoupledSolver:
+    """Coupled run kind: attitude, elastic plates and T0/T1 fields, the staggered iteration above
+    converged inside each step.  Keeps the thermal step's factor or device arrays and the
+    structural stepper's tangent."""
+
+    kind = "coupled"
+
+    def __init__(self, model, max_outer=12):
         self.max_outer = max_outer
-        self.w_mid = 1.0 / (1.0 + sim.integrator.rho_inf)
-        self._slopes = [wp.zeros((m.n_nodes, 4), dtype=wp.float64, device=sim.device) for m in sim.meshes]
-        self.last_outer = 0
-        f_T, Kg_T = self.thermal_loads(sim.T)
-        sim.mech.start_in_thermal_equilibrium(f_T, Kg_T)
+        self.w_mid = 1.0 / (1.0 + model.thermal_scheme.rho_inf)
+        self.coupling = model.coupling
+        self.thermal = ThermalStep(model)
+        self.stepper = structural_stepper(model)
+        self.iterations = 0          # Newton iterations (thermal + structural, all passes) of the last step
+        self.passes = 0              # staggered passes of the last step
 
-    def thermal_loads(self, T):
-        """(elastic load vector, thermal-prestress Kg or None) of the thermal dof vector T (host, or
-        a device array: then per-plate views of it)."""
-        if isinstance(T, wp.array):
-            off = self.sim.thermal.offsets
-            return self.sim.mech.structure.thermal_state([T[int(off[i]):int(off[i + 1])] for i in range(len(off) - 1)])
-        return self.sim.mech.structure.thermal_state(self.sim.thermal.split(T))
-
-    # ------------------------------------------------------------------ helpers
-    def slopes(self, q):
-        """Device slope fields (w, w_x, w_y, w_xy per node) of the elastic coordinates q."""
-        return self.sim.mech.structure.nodal_slopes_device(q, self._slopes)
-
-    def fluxes(self, t, A_comp, q):
-        """Element fluxes at time t for the computed attitude and deflection (device arrays per plate)."""
-        sim = self.sim
-        env = sim.orbit.environment(t)
-        A_nom, _ = sim.attitude.nominal(t)
-        A_heat, deformed = heating_view(sim.coupling, A_nom, A_comp)
-        slopes = self.slopes(q) if deformed else [None] * len(sim.heaters)
-        out = []
-        for h, sl in zip(sim.heaters, slopes):
-            out.append(h.element_fluxes(h.params(env, A_heat, deformed), sl))
-        return out, env, (A_heat, deformed, slopes)
+    def reset_caches(self):
+        self.thermal.reset_caches()
+        self.stepper.reset_caches()
 
     def _mid(self, s, trial, h):
         w = self.w_mid
-        stepper = self.sim.mech.stepper
         if trial is None:                       # predictor: constant rates
             A_mid, q_mid = s.A @ rotvec_to_matrix(w * h * s.w), s.q + w * h * s.qd
         else:
             dth = matrix_to_rotvec(s.A.T @ trial.A)
             A_mid, q_mid = s.A @ rotvec_to_matrix(w * dth), s.q + w * (trial.q - s.q)
-        if stepper.mode == "prescribed":        # the structure sees the profile itself at t_mid
-            A_mid = stepper.profile(s.t + w * h)[0]
+        if self.stepper.mode == "prescribed":   # the structure sees the profile itself at t_mid
+            A_mid = self.stepper.profile(s.t + w * h)[0]
         return A_mid, q_mid
 
     def one_pass(self):
         """True when the heating does not depend on the structural unknowns (one pass is exact)."""
-        model = self.sim.coupling
-        return model == "uncoupled" or (model == "rigid-thermal" and self.sim.mech.stepper.mode == "prescribed")
+        return self.coupling == "uncoupled" or (self.coupling == "rigid-thermal" and self.stepper.mode == "prescribed")
 
-    # ------------------------------------------------------------------ the step
-    def step(self, h, step_index):
-        sim = self.sim
-        mech = sim.mech
-        s = mech.state
-        T_n, V_n = sim.T, sim.V
+    def step(self, model, state: State, h: float) -> State:
+        s = mech_state(state)
+        step_index = state.step + 1
+        T_n, V_n = state.T, state.V
         t_mid = s.t + self.w_mid * h
-        scale = sim._scale
-        tol = float(sim.case.solver.tolerance)
+        scale = self.thermal.scale
+        tol = float(model.case.solver.tolerance)
+        stepper = self.stepper
         trial, T1_prev, q1_prev, A1_prev, V1 = None, None, None, None, None
         it_total = 0
         for outer in range(1, self.max_outer + 1):
             A_mid, q_mid = self._mid(s, trial, h)
-            fluxes, _, _ = self.fluxes(t_mid, A_mid, q_mid)
+            fluxes = model.fluxes(t_mid, A_mid, q_mid)
             # a later pass starts the thermal Newton from the previous pass's V_{n+1}: the fluxes
             # moved only with the structure's small update, so it converges in about one iteration
-            T1, V1, it_t = sim.thermal_step(T_n, V_n, s.t, h, lambda t, f=fluxes: f, step_index=step_index,
-                                            V_guess=V1)
-            if sim.krylov is not None:              # T_mid on the device, next to T_n and T_{n+1}
-                f_T, Kg_T = self.thermal_loads(sim.krylov.midpoint(self.w_mid))
-            else:
-                f_T, Kg_T = self.thermal_loads(T_n + self.w_mid * (T1 - T_n))
-            mech.stepper.f_ext = lambda t, st_, f=f_T: f
-            mech.stepper.kg_thermal = lambda t, st_, K=Kg_T: K
-            trial, it_s = mech.stepper.step(s, h, step_index)
+            T1, V1, it_t = self.thermal(T_n, V_n, s.t, h, lambda t, f=fluxes: f, step_index=step_index, V_guess=V1)
+            f_T, Kg_T = model.thermal_loads(self.thermal.midpoint(T_n, T1, self.w_mid))
+            stepper.f_ext = lambda t, st_, f=f_T: f
+            stepper.kg_thermal = lambda t, st_, K=Kg_T: K
+            trial, it_s = stepper.step(s, h, step_index)
             it_total += it_t + it_s
             if self.one_pass():
                 break
@@ -117,7 +96,5 @@ class CoupledStep:
                 f"coupled iteration did not converge at t = {s.t + h:.6g} s (step {step_index}) in "
                 f"{self.max_outer} passes; reduce solver.dt", t=s.t + h, step=step_index,
                 quantity="coupled thermal-structural iteration")
-        mech.state = trial
-        sim.T, sim.V = T1, V1
-        self.last_outer = outer
-        return it_total
+        self.iterations, self.passes = it_total, outer
+        return with_mech(state, trial, T=T1, V=V1)

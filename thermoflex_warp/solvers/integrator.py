@@ -53,9 +53,10 @@ class FirstOrderAlpha:
 
     def step(self, T, V, t, dt, C, residual, scale, tol=1e-8, max_iter=30, step_index=None, cache=None,
              V_guess=None):
-        """One step.  ``residual(T_af, t_af) -> (F, dF/dT)``.  ``scale`` turns dof changes into kelvin.
-        Newton starts from ``V_guess`` (e.g. the previous staggered pass's V_{n+1} of the same step),
-        else from V_n (constant rate); the converged step is the same to the tolerance.
+        """One step with host (SuperLU) linear solves.  ``residual(T_af, t_af) -> (F, dF/dT)``.  ``scale``
+        turns dof changes into kelvin.  Newton starts from ``V_guess`` (e.g. the previous staggered
+        pass's V_{n+1} of the same step), else from V_n (constant rate); the converged step is the same
+        to the tolerance.
 
         Converged when max|scale * dT_{n+1}| <= tol * max(max|scale*T|, 1 K).  Returns
         (T_{n+1}, V_{n+1}, iterations).
@@ -73,44 +74,80 @@ class FirstOrderAlpha:
             kept = cache["lu"]
         if kept is not None:
             try:
-                return self._newton(T, V, t, dt, C, residual, scale, tol, max_iter, step_index, cache, kept,
-                                    V_guess)
+                return newton(self, HostLinear(C, residual, scale, cache, kept), T, V, t, dt, tol, max_iter,
+                              step_index, V_guess)
             except ConvergenceError:
                 cache.pop("lu", None)          # as plain Newton would start: retry with a fresh factor
-        return self._newton(T, V, t, dt, C, residual, scale, tol, max_iter, step_index, cache, None, V_guess)
+        return newton(self, HostLinear(C, residual, scale, cache, None), T, V, t, dt, tol, max_iter, step_index,
+                      V_guess)
 
-    def _newton(self, T, V, t, dt, C, residual, scale, tol, max_iter, step_index, cache, lu, V_guess=None):
-        am, af, g = self.alpha_m, self.alpha_f, self.gamma
-        t_af = t + af * dt
-        V1 = np.array(V if V_guess is None else V_guess, dtype=float)
-        ref = max(float(np.max(np.abs(scale * T))), 1.0)
-        last = np.inf
-        for it in range(1, max_iter + 1):
-            T1 = T + dt * ((1.0 - g) * V + g * V1)
-            T_af = T + af * (T1 - T)
-            F, J = residual(T_af, t_af)
-            R = C @ (V + am * (V1 - V)) + F
-            if not np.all(np.isfinite(R)):
-                raise ConvergenceError(
-                    f"thermal residual is not finite at t = {t_af:.6g} s (step {step_index})",
-                    t=t_af, step=step_index, quantity="thermal residual")
-            with timed("solve"):
-                fresh = lu is None
-                if fresh:
-                    lu = linalg.factorize((am * C + (af * g * dt) * J).tocsc(), check=False)
-                    if cache is not None:
-                        cache.update(dt=dt, lu=lu, factorizations=cache.get("factorizations", 0) + 1)
-                dV = lu.solve(-R)
-            V1 = V1 + dV
-            change = float(np.max(np.abs(scale * (g * dt) * dV)))
-            if change <= tol * ref:
-                T1 = T + dt * ((1.0 - g) * V + g * V1)
-                return T1, V1, it
-            if cache is None or (not fresh and not change <= MODIFIED_NEWTON_RATE * last):
-                lu = None                      # plain Newton, or a kept factor that no longer contracts
-            last = change
-        raise ConvergenceError(
-            f"Newton did not converge at t = {t + dt:.6g} s (step {step_index}): last temperature "
-            f"correction {last:.3e} K after {max_iter} iterations (tolerance {tol * ref:.3e} K); "
-            "reduce solver.dt (or solver.thermal_dt) or raise solver.max_iterations",
-            t=t + dt, step=step_index, quantity="temperature correction")
+
+def newton(scheme, linear, T, V, t, dt, tol, max_iter, step_index, V_guess=None):
+    """The Newton iteration of one first-order generalised-alpha step, for any linear backend.
+
+    ``linear`` holds the iterate and does the work of one iteration (host arrays and SuperLU:
+    :class:`HostLinear`; device arrays and Warp's CG: ``thermal_krylov.KrylovLinear``):
+    ``start(scheme, T, V, t, dt, V_guess) -> ref`` (max|scale*T_n| floored at 1 K), ``iterate() ->
+    change`` (one correction of V_{n+1}; its size max|scale * gamma dt dV| in kelvin),
+    ``after(change, last)`` (between iterations) and ``result() -> (T_{n+1}, V_{n+1})``.
+    Converged when change <= tol * ref."""
+    ref = linear.start(scheme, T, V, t, dt, V_guess, step_index)
+    last = np.inf
+    for it in range(1, max_iter + 1):
+        change = linear.iterate()
+        if change <= tol * ref:
+            T1, V1 = linear.result()
+            return T1, V1, it
+        linear.after(change, last)
+        last = change
+    raise ConvergenceError(
+        f"Newton did not converge at t = {t + dt:.6g} s (step {step_index}): last temperature "
+        f"correction {last:.3e} K after {max_iter} iterations (tolerance {tol * ref:.3e} K); "
+        "reduce solver.dt (or solver.thermal_dt) or raise solver.max_iterations",
+        t=t + dt, step=step_index, quantity="temperature correction")
+
+
+def non_finite_residual(t_af, step_index):
+    return ConvergenceError(f"thermal residual is not finite at t = {t_af:.6g} s (step {step_index})",
+                            t=t_af, step=step_index, quantity="thermal residual")
+
+
+class HostLinear:
+    """Host arrays and SuperLU factors for :func:`newton`; ``cache`` (a dict, or None for plain
+    Newton) keeps the factor across iterations and steps (modified Newton, see FirstOrderAlpha.step)."""
+
+    def __init__(self, C, residual, scale, cache=None, lu=None):
+        self.C, self.residual, self.scale, self.cache, self.lu = C, residual, scale, cache, lu
+
+    def start(self, scheme, T, V, t, dt, V_guess, step_index):
+        self.am, self.af, self.g = scheme.alpha_m, scheme.alpha_f, scheme.gamma
+        self.T, self.V, self.dt, self.step_index = T, V, dt, step_index
+        self.t_af = t + self.af * dt
+        self.V1 = np.array(V if V_guess is None else V_guess, dtype=float)
+        return max(float(np.max(np.abs(self.scale * T))), 1.0)
+
+    def iterate(self):
+        am, af, g, dt, T, V = self.am, self.af, self.g, self.dt, self.T, self.V
+        T1 = T + dt * ((1.0 - g) * V + g * self.V1)
+        T_af = T + af * (T1 - T)
+        F, J = self.residual(T_af, self.t_af)
+        R = self.C @ (V + am * (self.V1 - V)) + F
+        if not np.all(np.isfinite(R)):
+            raise non_finite_residual(self.t_af, self.step_index)
+        with timed("solve"):
+            self.fresh = self.lu is None
+            if self.fresh:
+                self.lu = linalg.factorize((am * self.C + (af * g * dt) * J).tocsc(), check=False)
+                if self.cache is not None:
+                    self.cache.update(dt=dt, lu=self.lu, factorizations=self.cache.get("factorizations", 0) + 1)
+            dV = self.lu.solve(-R)
+        self.V1 = self.V1 + dV
+        return float(np.max(np.abs(self.scale * (g * dt) * dV)))
+
+    def after(self, change, last):
+        if self.cache is None or (not self.fresh and not change <= MODIFIED_NEWTON_RATE * last):
+            self.lu = None                     # plain Newton, or a kept factor that no longer contracts
+
+    def result(self):
+        T1 = self.T + self.dt * ((1.0 - self.g) * self.V + self.g * self.V1)
+        return T1, self.V1

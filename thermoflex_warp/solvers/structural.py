@@ -125,6 +125,10 @@ class StructuralStepper:
         self._lu_h = None
         self._lu_mass = None          # factor of the constant M_ff for the initial accelerations (freed by step)
 
+    def reset_caches(self):
+        """Drop the kept tangent factor (the next step factorises afresh, as a new stepper would)."""
+        self._lu = None
+
     # ------------------------------------------------------------------ initial state
     def initial_state(self, A0, w0, q0=None, qd0=None):
         st = self.st

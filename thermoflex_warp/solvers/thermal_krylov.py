@@ -1,8 +1,8 @@
 """Device-resident thermal step: `[solver] linear_solver = "krylov"`.
 
-The same first-order generalised-alpha step and Newton iteration as ``integrator.FirstOrderAlpha``
-(the equations are in that module's docstring), with every vector and matrix value kept on the
-Warp device and each Newton correction solved by Warp's preconditioned conjugate gradients
+The linear backend of the one thermal Newton loop (``integrator.newton``, equations in that
+module's docstring) with every vector and matrix value kept on the Warp device and each
+Newton correction solved by Warp's preconditioned conjugate gradients
 (``warp.optim.linear.cg``, Jacobi preconditioner).
 
 Why CG: the Newton matrix ``alpha_m C + alpha_f gamma dt (K + J_rad)`` is symmetric positive
@@ -24,16 +24,17 @@ import warp as wp
 import warp.optim.linear as wpl
 import warp.sparse as wps
 
-from .integrator import ConvergenceError
 from ..kernels import vector as kv
+from .integrator import non_finite_residual
 from ..timing import timed
 
 
-class KrylovThermalStepper:
-    """Generalised-alpha thermal step of a :class:`~thermoflex_warp.fe.thermal.ThermalSystem` on its device."""
+class KrylovLinear:
+    """Device arrays and Warp CG for the thermal Newton loop (``integrator.newton``) of a
+    :class:`~thermoflex_warp.fe.thermal.ThermalSystem` on its device."""
 
-    def __init__(self, system, integrator, device, rtol=1e-12, max_cg=None):
-        self.system, self.integrator, self.device = system, integrator, device
+    def __init__(self, system, device, rtol=1e-12, max_cg=None):
+        self.system, self.device = system, device
         self.rtol = float(rtol)
         plates = system.plates
         n = system.n_dofs
@@ -85,6 +86,7 @@ class KrylovThermalStepper:
             self.cg = wpl.cg(self.A, self.b, self.dV, tol=self.rtol, atol=1e-300, maxiter=max_cg or max(n, 50),
                              M=self.M, check_every=0 if self.device_loop else 10, run=False)
         self._src, self._res = [None, None], [None, None]
+        self.fluxes_at = None               # t -> device fluxes of the step being taken
         self.last_cg_iterations = 0
 
     def _bsr(self, rows):
@@ -133,66 +135,70 @@ class KrylovThermalStepper:
         wp.launch(kv.lerp_kernel, dim=self.n, inputs=[self.T_n, self.T_res, float(w), self.T_mid], device=self.device)
         return self.T_mid
 
-    # ---------------------------------------------------------------- the step
-    def step(self, T, V, t, dt, fluxes_at, scale=None, tol=1e-8, max_iter=30, step_index=None, V_guess=None):
-        """One step from host (T_n, V_n); ``fluxes_at(t_af)`` gives the device fluxes.  Returns
-        (T_{n+1}, V_{n+1}, iterations) as host arrays (also kept on the device for the next step).
-        Newton starts from ``V_guess`` (host; the last result's V is found on the device), else V_n."""
-        ig = self.integrator
-        am, af, g = ig.alpha_m, ig.alpha_f, ig.gamma
-        dev, n = self.device, self.n
-        t_af = t + af * dt
+    def forget(self):
+        """Drop the record of which host arrays are on the device (the next step uploads its start)."""
+        self._src, self._res = [None, None], [None, None]
+
+    # ---------------------------------------------------------------- one Newton iteration
+    def start(self, scheme, T, V, t, dt, V_guess, step_index):
+        """Begin a step from host (T_n, V_n) (``fluxes_at`` set before): the start state and Newton's
+        V_{n+1} (``V_guess``, host: the last result's V is found on the device; else V_n) on the
+        device.  Returns ref = max(max|scale*T_n|, 1 K)."""
+        self.am, self.af, self.g = scheme.alpha_m, scheme.alpha_f, scheme.gamma
+        self.dt, self.step_index = dt, step_index
+        self.t_af = t + self.af * dt
         self._load(T, V)
         if V_guess is None:
             wp.copy(self.V1, self.V_n)
         else:
             self._put(self.V1, V_guess, 1)
-        fluxes = fluxes_at(t_af)
+        self.fluxes = self.fluxes_at(self.t_af)
         self.change.zero_()
-        wp.launch(kv.abs_max_kernel, dim=n, inputs=[self.T_n, self.scale, self.change], device=dev)
-        ref = max(float(self.change.numpy()[0]), 1.0)
-        last, cg_total = np.inf, 0
-        for it in range(1, max_iter + 1):
-            wp.launch(kv.alpha_states_kernel, dim=n, inputs=[self.T_n, self.V_n, self.V1, float(dt), am, af, g,
-                                                              self.T_af, self.V_am], device=dev)
-            self._radiation(fluxes)
-            with timed("solve"):
-                wps.bsr_mv(self.Cm, self.V_am, self.R, alpha=1.0, beta=0.0)
-                wps.bsr_mv(self.Km, self.T_af, self.R, alpha=1.0, beta=1.0)
-                self.bad.zero_()
-                wp.launch(kv.newton_rhs_kernel, dim=n, inputs=[self.R, self.r_rad, self.f_root, self.b, self.bad],
-                          device=dev)
-                wp.launch(kv.newton_values_kernel, dim=self.J_vals.shape[0],
-                          inputs=[self.C_vals, self.K_vals, self.J_vals, am, af * g * dt, self.A.values], device=dev)
-                wp.launch(kv.inverse_diagonal_kernel, dim=n, inputs=[self.A.values, self.diag_index, self.dinv],
-                          device=dev)
-                self.dV.zero_()
-                cg_it, _, _ = self.cg()
-                self.change.zero_()
-                wp.launch(kv.update_change_kernel, dim=n,
-                          inputs=[self.V1, self.dV, self.scale, g * dt, self.change, self.bad], device=dev)
-                change, bad = float(self.change.numpy()[0]), int(self.bad.numpy()[0])
-                # the device loop returns its iteration count as a device array (read after the sync above)
-                cg_total += int(cg_it.numpy()[0]) if isinstance(cg_it, wp.array) else int(cg_it)
-            if bad:
-                raise ConvergenceError(
-                    f"thermal residual is not finite at t = {t_af:.6g} s (step {step_index})",
-                    t=t_af, step=step_index, quantity="thermal residual")
-            last = change
-            if change <= tol * ref:
-                wp.launch(kv.final_state_kernel, dim=n,
-                          inputs=[self.T_n, self.V_n, self.V1, float(dt), g, self.T_res], device=dev)
-                wp.copy(self.V_res, self.V1)
-                self.last_cg_iterations = cg_total
-                T1h, V1h = self.T_res.numpy().copy(), self.V_res.numpy().copy()
-                # a next step from this result finds it on the device (matched by identity), so the
-                # arrays are read-only: an edit must make a new array (sim.T = sim.T + dT), which is
-                # then uploaded, instead of being silently ignored
-                T1h.flags.writeable = V1h.flags.writeable = False
-                self._res = [T1h, V1h]
-                return T1h, V1h, it
-        raise ConvergenceError(
-            f"Newton did not converge at t = {t + dt:.6g} s (step {step_index}): last temperature "
-            f"correction {last:.3e} K after {max_iter} iterations (tolerance {tol * ref:.3e} K); "
-            "reduce solver.dt (or solver.thermal_dt) or raise solver.max_iterations",
-            t=t + dt, step=step_index, quantity="temperature correction")
+        wp.launch(kv.abs_max_kernel, dim=self.n, inputs=[self.T_n, self.scale, self.change], device=self.device)
+        self.cg_total = 0
+        return max(float(self.change.numpy()[0]), 1.0)
+
+    def iterate(self):
+        am, af, g, dt = self.am, self.af, self.g, self.dt
+        dev, n = self.device, self.n
+        wp.launch(kv.alpha_states_kernel, dim=n, inputs=[self.T_n, self.V_n, self.V1, float(dt), am, af, g,
+                                                          self.T_af, self.V_am], device=dev)
+        self._radiation(self.fluxes)
+        with timed("solve"):
+            wps.bsr_mv(self.Cm, self.V_am, self.R, alpha=1.0, beta=0.0)
+            wps.bsr_mv(self.Km, self.T_af, self.R, alpha=1.0, beta=1.0)
+            self.bad.zero_()
+            wp.launch(kv.newton_rhs_kernel, dim=n, inputs=[self.R, self.r_rad, self.f_root, self.b, self.bad],
+                      device=dev)
+            wp.launch(kv.newton_values_kernel, dim=self.J_vals.shape[0],
+                      inputs=[self.C_vals, self.K_vals, self.J_vals, am, af * g * dt, self.A.values], device=dev)
+            wp.launch(kv.inverse_diagonal_kernel, dim=n, inputs=[self.A.values, self.diag_index, self.dinv],
+                      device=dev)
+            self.dV.zero_()
+            cg_it, _, _ = self.cg()
+            self.change.zero_()
+            wp.launch(kv.update_change_kernel, dim=n,
+                      inputs=[self.V1, self.dV, self.scale, g * dt, self.change, self.bad], device=dev)
+            change, bad = float(self.change.numpy()[0]), int(self.bad.numpy()[0])
+            # the device loop returns its iteration count as a device array (read after the sync above)
+            self.cg_total += int(cg_it.numpy()[0]) if isinstance(cg_it, wp.array) else int(cg_it)
+        if bad:
+            raise non_finite_residual(self.t_af, self.step_index)
+        return change
+
+    def after(self, change, last):
+        pass
+
+    def result(self):
+        """(T_{n+1}, V_{n+1}) as host arrays (also kept on the device for the next step)."""
+        wp.launch(kv.final_state_kernel, dim=self.n,
+                  inputs=[self.T_n, self.V_n, self.V1, float(self.dt), self.g, self.T_res], device=self.device)
+        wp.copy(self.V_res, self.V1)
+        self.last_cg_iterations = self.cg_total
+        T1h, V1h = self.T_res.numpy().copy(), self.V_res.numpy().copy()
+        # a next step from this result finds it on the device (matched by identity), so the
+        # arrays are read-only: an edit must make a new array (state.T = state.T + dT), which is
+        # then uploaded, instead of being silently ignored
+        T1h.flags.writeable = V1h.flags.writeable = False
+        self._res = [T1h, V1h]
+        return T1h, V1h

@@ -146,14 +146,14 @@ class ReducedStiffening:
 class Structure:
     """Hub + plates: mass matrix, forces and momenta of the floating-frame model."""
 
-    def __init__(self, case, device="cpu", stiffening=None):
+    def __init__(self, case, device="cpu", stiffening=None, meshes=None):
         self.case = case
         self.device = device
         self.hub_mass = float(case.hub.mass)
         self.hub_inertia = np.array(case.hub.inertia, dtype=float)
         self.bodies, self.meshes = [], []
         for i, pl in enumerate(case.plates):
-            mesh = PlateMesh.from_plate(pl)
+            mesh = PlateMesh.from_plate(pl) if meshes is None else meshes[i]
             fe = PlateFE(mesh, pl, case.material_of(i), device)
             self.meshes.append(mesh)
             self.bodies.append(FlexiblePlate(fe, pl.length, pl.width))

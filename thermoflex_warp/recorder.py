@@ -1,0 +1,161 @@
+"""The recorder: one row of every result array at each record time, driven by the table of
+result arrays (``io.results.ARRAYS``: unit, shape, meaning, the run kinds that have it, and
+how a row is computed from a :class:`RecordPoint`)."""
+from functools import cached_property
+
+import numpy as np
+
+from .environment.attitude import matrix_to_quat, rotation_angle_deg
+from .io.results import ARRAYS
+
+
+class RecordPoint:
+    """The model and the state at one record time, with the quantities that several arrays share
+    computed once (the heating at the tip, the tip interpolation, the momenta)."""
+
+    def __init__(self, model, state, iterations):
+        self.model, self.state, self.iterations = model, state, iterations
+        self.t = None if state is None else state.t
+
+    # ------------------------------------------------------------------ model parts
+    def mesh(self, i):
+        return self.model.meshes[i]
+
+    def plate(self, i):
+        return self.model.case.plates[i]
+
+    # ------------------------------------------------------------------ heating
+    @cached_property
+    def _heating(self):
+        m, s = self.model, self.state
+        return m.heating(s.t, s.A, s.q if m.kind == "coupled" else None)
+
+    @property
+    def environment(self):
+        return self._heating[0]
+
+    @cached_property
+    def tip_fluxes(self):
+        """(plate, 6) absorbed fluxes at each tip point [W/m^2]: solar, albedo, IR x (top, bottom)."""
+        _, params, slopes = self._heating
+        return np.array([h.point_fluxes(p, sl)[0] for h, p, sl in zip(self.model.heaters, params, slopes)])
+
+    def element_fluxes(self, i):
+        _, params, slopes = self._heating
+        h = self.model.heaters[i]
+        return h.host_fluxes(h.element_fluxes(params[i], slopes[i])).mean(axis=1)
+
+    # ------------------------------------------------------------------ temperatures
+    @cached_property
+    def _plate_T(self):
+        return self.model.thermal.split(self.state.T)
+
+    def plate_T(self, i):
+        return self._plate_T[i]
+
+    @cached_property
+    def _tip_T(self):
+        T0, T1 = [], []
+        for (nodes, wts), Tp in zip(self.model.tips, self._plate_T):
+            T0.append(float(wts @ Tp[2 * nodes]))
+            T1.append(float(wts @ Tp[2 * nodes + 1]))
+        return T0, T1
+
+    @property
+    def tip_T0(self):
+        return self._tip_T[0]
+
+    @property
+    def tip_dT(self):
+        return [p.section.h * T1 for p, T1 in zip(self.model.thermal.plates, self._tip_T[1])]
+
+    @cached_property
+    def face_extremes(self):
+        tmax, tmin = [], []
+        for p, Tp in zip(self.model.thermal.plates, self._plate_T):
+            top, bot = p.face_temperatures(Tp)
+            tmax.append(max(top.max(), bot.max()))
+            tmin.append(min(top.min(), bot.min()))
+        return tmax, tmin
+
+    # ------------------------------------------------------------------ structure and attitude
+    @property
+    def tip_deflections(self):
+        return self.model.structure.tip_deflections(self.state.q)
+
+    def nodal_displacement(self, i):
+        st = self.model.structure
+        return st.bodies[i].nodal(st.split(self.state.q)[i])[:, [4, 5, 0]].copy()
+
+    @cached_property
+    def _momenta(self):
+        s = self.state
+        return self.model.structure.momenta(s.A, s.R, s.Rd, s.w, s.q, s.qd)
+
+    @property
+    def linear_momentum(self):
+        return self._momenta[0]
+
+    @property
+    def angular_momentum(self):
+        if self.model.structure is None:          # the rigid satellite of a thermal-only run
+            return self.model.attitude.angular_momentum(self.state.A, self.state.w)
+        return self._momenta[1]
+
+    @property
+    def quaternion(self):
+        return matrix_to_quat(self.state.A)
+
+    @property
+    def angular_velocity(self):
+        return np.array(self.state.w)
+
+    @property
+    def attitude_error_deg(self):
+        A_nom, _ = self.model.attitude.nominal(self.state.t)
+        return rotation_angle_deg(A_nom, self.state.A)
+
+
+class Recorder:
+    """Rows of the result arrays of a model's run kind, one per :meth:`record` call."""
+
+    def __init__(self, model):
+        self.model = model
+        fields = bool(model.case.output.fields)
+        n = len(model.meshes)
+        self.rows = {}          # name -> Array, in table order
+        self.static = {}
+        for pattern, row in ARRAYS.items():
+            if model.kind not in row.kinds or (row.option == "fields" and not fields):
+                continue
+            for i, name in enumerate(row.names(pattern, n)):
+                (self.static if row.static else self.rows)[name] = (row, i if row.per_plate else None)
+        self.series = {name: [] for name in self.rows}
+
+    def __len__(self):
+        return len(self.series["time"])
+
+    def record(self, state, iterations):
+        """Append one row of every series for ``state`` (``iterations``: Newton iterations of the
+        step that ended there, 0 at the start)."""
+        r = RecordPoint(self.model, state, iterations)
+        for name, (row, i) in self.rows.items():
+            self.series[name].append(row.value(r) if i is None else row.value(r, i))
+
+    def arrays(self) -> dict:
+        """The recorded series (time axis first) and the static arrays, as results.npz holds them."""
+        out = {name: np.asarray(self.series[name], dtype=float).astype(row.dtype, copy=False)
+               for name, (row, _) in self.rows.items()}
+        r = RecordPoint(self.model, None, 0) if self.static else None
+        for name, (row, i) in self.static.items():
+            out[name] = np.asarray(row.value(r, i)).astype(row.dtype)
+        return out
+
+    def load(self, arrays, upto=None):
+        """Take the series of a results.npz (``arrays``) back, keeping the records at times <= ``upto`` [s]."""
+        time = np.asarray(arrays["time"], dtype=float)
+        n = len(time) if upto is None else int(np.count_nonzero(time <= upto + 1e-9 * max(abs(upto), 1.0)))
+        for name in self.rows:
+            if name not in arrays:
+                raise ValueError(f"results.npz has no {name!r} (a run of another kind or case?)")
+            self.series[name] = list(np.asarray(arrays[name])[:n])
