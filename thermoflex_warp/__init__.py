@@ -2,7 +2,8 @@
 solar-array plates in low Earth orbit.
 
 Public API (DESIGN.md section 1): :func:`load_case`, :class:`Case`, :class:`Simulation`,
-:class:`Results`, :func:`load_results`, :func:`modes`, :func:`stability`.  Names are imported on first use, so that
+:class:`Results`, :func:`load_results`, :func:`modes`, :func:`stability`, :func:`sweep`; the seam
+:func:`build_model` -> :class:`Model`, :class:`State` (docs/architecture.md).  Names are imported on first use, so that
 ``import thermoflex_warp.environment.orbit`` (or a Dask worker loading the kernels) stays light.
 """
 import importlib
@@ -14,6 +15,7 @@ _EXPORTS = {
     "load_case": "config.case", "list_cases": "config.case",
     "Simulation": "simulation", "Results": "io.results", "load_results": "io.results",
     "modes": "analysis.modes", "stability": "analysis.stability", "sweep": "sweep",
+    "Model": "model", "build_model": "model", "State": "state",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -15,7 +15,7 @@ import warp as wp
 
 from .assembly import FixedPattern
 from ..kernels import plate as kp
-from .mesh import PlateMesh
+from .mesh import PlateMesh, gauss_square
 
 #: direction (plate axes, 0 = x, 1 = y, 2 = z) of each of the six nodal dofs
 DOF_DIRECTION = np.array([2, 2, 2, 2, 0, 1])
@@ -26,8 +26,9 @@ class PlateFE:
 
     def __init__(self, mesh: PlateMesh, plate, material, device="cpu"):
         self.device = device
-        self.mesh = PlateMesh(mesh.length, mesh.width, mesh.nx, mesh.ny, 4, mesh.root, mesh.C_BP)
-        m = self.mesh
+        self.mesh = m = mesh
+        #: 4 x 4 Gauss points and weights on the unit square (the BFS products are of degree 6)
+        self.quadrature = gauss_square(4)
         self.C_BP = m.C_BP
         self.root = np.asarray(m.root, dtype=float)
         p = kp.PlateProps()
@@ -38,7 +39,7 @@ class PlateFE:
         self.h, self.rho = p.h, p.rho
         self.E, self.nu, self.alpha = p.E, p.nu, p.alpha
         self.D = p.E * p.h ** 3 / (12 * (1 - p.nu ** 2))
-        st, w = m.quadrature
+        st, w = self.quadrature
         self.qp = wp.array(st, dtype=wp.float64, device=device)
         self.qw = wp.array(w, dtype=wp.float64, device=device)
         self.nq = st.shape[0]

@@ -32,7 +32,7 @@ def point_operators(fe, st=None):
     quadrature points), rows (element, point): (Dx, Dy) of the bending and membrane shape
     functions, the bilinear interpolation of nodal values (n_nodes columns)."""
     m = fe.mesh
-    st = m.quadrature[0] if st is None else np.atleast_2d(st)
+    st = fe.quadrature[0] if st is None else np.atleast_2d(st)
     P = kp.point_shapes(wp.array(st, dtype=wp.float64, device=fe.device), fe.props, fe.device)   # (nq, 24, 3)
     nq, ne = st.shape[0], m.n_elements
     dofs = m.structural_element_dofs                         # (ne, 24)
@@ -59,7 +59,7 @@ class ModePairs:
         Phi = np.zeros((fe.n, self.n_modes))
         Phi[fe.free] = Phi_free
         self.Dx, self.Dy, self.I = point_operators(fe)
-        self.ne, (st, wq) = fe.mesh.n_elements, fe.mesh.quadrature
+        self.ne, (st, wq) = fe.mesh.n_elements, fe.quadrature
         self.nq = st.shape[0]
         self.w = np.tile(wq * fe.mesh.a * fe.mesh.b, self.ne)[:, None]         # point weights [m^2]
         self.w_ref = np.tile(wq, self.ne)[:, None]
