@@ -22,10 +22,10 @@ from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
 from thermoflex_warp import load_case
-from thermoflex_warp.environment.attitude import (AttitudeModel, RigidAttitude, matrix_to_quat,
-                                      matrix_to_rotvec, quat_rate, quat_to_matrix,
-                                      rigid_mass_properties, rotation_angle_deg,
-                                      rotvec_to_matrix, skew, spin_up_angle)
+from thermoflex_warp.environment.attitude import (AttitudeModel, RigidAttitude, quat_rate,
+                                                  rigid_mass_properties, spin_up_angle)
+from thermoflex_warp.rotations import (matrix_to_quat, matrix_to_rotvec, quat_to_matrix,
+                                       rotation_angle_deg, rotvec_to_matrix, skew)
 from thermoflex_warp.environment.orbit import Orbit
 
 EPS = np.finfo(float).eps

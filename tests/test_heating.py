@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from thermoflex_warp.environment.attitude import rotvec_to_matrix
+from thermoflex_warp.rotations import rotvec_to_matrix
 from thermoflex_warp.environment.heating import PlateHeating, heating_view
 from thermoflex_warp.kernels.heating import pair_view_factors, view_factor
 from thermoflex_warp.fe.mesh import PlateMesh

@@ -165,7 +165,7 @@ def test_controlled_attitude_converges_to_the_target_with_flexible_plates():
     """PD torque on the hub towards nadir (kd = 2 sqrt(kp I), critically damped for the rigid satellite):
     the attitude error falls from its initial 5 deg well below 1 deg within ~3 rigid time constants,
     while the plates (first mode ~0.4 Hz, far above the loop bandwidth) follow quasi-statically."""
-    import thermoflex_warp.environment.attitude as att
+    import thermoflex_warp.rotations as att
     from thermoflex_warp.environment.orbit import Orbit
     base = load_case("leo-solar-array").override({"plate.0.mesh": [4, 2]})
     A0 = Orbit.from_case(base).nadir_attitude(0.0) @ att.rotvec_to_matrix([0.0, np.radians(5.0), 0.0])

@@ -18,14 +18,11 @@ e.g. the centrifugal force ``sum_ij W_ij B_ij`` with W = skew(w_P)^2, the Coriol
 import numpy as np
 import scipy.sparse as sp
 
+from ..rotations import skew
+
 EPS = np.zeros((3, 3, 3))
 EPS[0, 1, 2] = EPS[1, 2, 0] = EPS[2, 0, 1] = 1.0
 EPS[0, 2, 1] = EPS[2, 1, 0] = EPS[1, 0, 2] = -1.0
-
-
-def skew(v):
-    x, y, z = v
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 class FlexiblePlate:

@@ -25,9 +25,10 @@ import warp as wp
 
 from ..fe import linalg
 from ..fe.assembly import PatternStack
-from .bodies import FlexiblePlate, ReducedPlate, skew
+from .bodies import FlexiblePlate, ReducedPlate
 from ..fe.mesh import PlateMesh
 from ..fe.plate import PlateFE
+from ..rotations import skew
 
 SYM_PAIRS = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
 
