@@ -64,3 +64,19 @@ def test_split_factor_solves_several_right_hand_sides():
         X = lu.solve(B)
         assert X.shape == B.shape
         assert np.max(np.abs(X - ref)) <= 1e-10 * np.max(np.abs(ref))
+
+
+def test_lowest_eigenpairs_dense_and_shift_invert_agree():
+    """lowest_eigenpairs: the shift-invert Lanczos pairs (about 0 and about a negative shift) equal
+    the dense LAPACK ones (eigenvalues to 1e-10 relative, the eigenvectors up to sign), ascending
+    and M-orthonormal; without vectors, the same eigenvalues."""
+    K, M = _spd(150, 3), (_spd(150, 4) * 1e-2).tocsc()
+    lam_d, V_d = linalg.lowest_eigenpairs(K, M, 5, dense=True)
+    assert np.all(np.diff(lam_d) > 0)
+    for shift in (0.0, -1.0):
+        lam, V = linalg.lowest_eigenpairs(K, M, 5, shift=shift)
+        np.testing.assert_allclose(lam, lam_d, rtol=1e-10)
+        np.testing.assert_allclose(V.T @ (M @ V), np.eye(5), atol=1e-10)
+        np.testing.assert_allclose(np.abs(np.sum(V * (M @ V_d), axis=0)), 1.0, atol=1e-8)
+        np.testing.assert_allclose(linalg.lowest_eigenpairs(K, M, 5, shift=shift, vectors=False), lam_d, rtol=1e-10)
+    np.testing.assert_allclose(linalg.lowest_eigenpairs(K, M, 5, vectors=False, dense=True), lam_d, rtol=1e-14)

@@ -1,31 +1,18 @@
 """Modal analysis: each plate clamped at its root, and the free-floating satellite."""
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
+from ..fe import linalg
 from ..structure.system import Structure
 from ..warp_setup import resolve_device
-
-
-def _lowest(K, M, count, shift):
-    n = K.shape[0]
-    k = min(count, n - 2)
-    if n <= 600:
-        from scipy.linalg import eigh
-        lam = eigh(K.toarray(), M.toarray(), eigvals_only=True)
-        return np.sort(lam)[:k]
-    from ..fe import linalg
-    lu = linalg.factorize((K - shift * M).tocsc())
-    OPinv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
-    lam = spla.eigsh(K.tocsc(), k=k, M=M.tocsc(), sigma=shift, which="LM", OPinv=OPinv, return_eigenvectors=False)
-    return np.sort(lam)
 
 
 def free_floating_frequencies(structure: Structure, count=6):
     """Elastic natural frequencies [Hz] of the unconstrained satellite at rest (rigid zeros left out)."""
     M = structure.mass_matrix(np.eye(3), np.zeros(structure.nf))
     K = sp.block_diag([sp.csr_matrix((6, 6)), structure.K_ff], format="csr")
-    lam = _lowest(K, M, count + 6, -1.0)
+    k = min(count + 6, K.shape[0] - 2)
+    lam = linalg.lowest_eigenpairs(K, M, k, shift=-1.0, vectors=False, dense=K.shape[0] <= 600)
     scale = max(abs(lam).max(), 1e-300)
     elastic = lam[lam > 1e-9 * scale]
     return (np.sqrt(elastic) / (2 * np.pi))[:count]

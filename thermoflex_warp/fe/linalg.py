@@ -77,3 +77,27 @@ def factorize_split(A, groups):
 def solve_split(A, b, groups):
     """x = A^-1 b by :func:`factorize_split`."""
     return factorize_split(A, groups).solve(b)
+
+
+def lowest_eigenpairs(K, M, k, shift=0.0, vectors=True, dense=False):
+    """The k lowest eigenvalues (ascending) of K v = lam M v (K, M symmetric, M positive definite),
+    and with ``vectors`` their M-orthonormal eigenvectors (columns): ``(lam, V)``, else ``lam``.
+
+    ``dense``: LAPACK's generalised symmetric solver on the dense matrices (small problems);
+    otherwise shift-invert Lanczos (ARPACK) about ``shift``, the operator (K - shift M)^-1 from
+    :func:`factorize` (K itself when shift is 0: K positive definite)."""
+    if dense:
+        from scipy.linalg import eigh
+        if not vectors:
+            return np.sort(eigh(K.toarray(), M.toarray(), eigvals_only=True))[:k]
+        lam, vec = eigh(K.toarray(), M.toarray())
+        return lam[:k], vec[:, :k]
+    lu = factorize(K.tocsc() if shift == 0.0 else (K - shift * M).tocsc())
+    OPinv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+    out = spla.eigsh(K.tocsc(), k=k, M=M.tocsc(), sigma=shift, which="LM", OPinv=OPinv,
+                     return_eigenvectors=vectors)
+    if not vectors:
+        return np.sort(out)
+    lam, vec = out
+    o = np.argsort(lam)
+    return lam[o], vec[:, o]

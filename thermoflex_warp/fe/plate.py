@@ -13,6 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 import warp as wp
 
+from . import linalg
 from .assembly import FixedPattern
 from ..kernels import plate as kp
 from .mesh import PlateMesh
@@ -147,19 +148,17 @@ class PlateFE:
         K, M = self.reduce(self.K).tocsc(), self.reduce(self.M).tocsc()
         k = min(count, K.shape[0] - 2)
         if K.shape[0] <= 400:
-            from scipy.linalg import eigh
-            lam, vec = eigh(K.toarray(), M.toarray())
-            lam, vec = lam[:k], vec[:, :k]
+            lam, vec = linalg.lowest_eigenpairs(K, M, k, dense=True)
         else:
             b, m = self.free_groups()
             if K[b][:, m].count_nonzero() or M[b][:, m].count_nonzero():
-                lam, vec = _lowest_modes(K, M, k)           # coupled (not reached for these elements)
+                lam, vec = linalg.lowest_eigenpairs(K, M, k)     # coupled (not reached for these elements)
             else:
-                lam_b, vec_b = _lowest_modes(K[b][:, b], M[b][:, b], min(k, b.size - 2))
+                lam_b, vec_b = linalg.lowest_eigenpairs(K[b][:, b], M[b][:, b], min(k, b.size - 2))
                 j = min(k, 6, m.size - 2)
-                lam_m, vec_m = _lowest_modes(K[m][:, m], M[m][:, m], j)
+                lam_m, vec_m = linalg.lowest_eigenpairs(K[m][:, m], M[m][:, m], j)
                 if j < min(k, m.size - 2) and (lam_m[-1] < lam_b[-1] or lam_b.size + j < k):   # more may count
-                    lam_m, vec_m = _lowest_modes(K[m][:, m], M[m][:, m], min(k, m.size - 2))
+                    lam_m, vec_m = linalg.lowest_eigenpairs(K[m][:, m], M[m][:, m], min(k, m.size - 2))
                 lam = np.concatenate([lam_b, lam_m])
                 vec = np.zeros((K.shape[0], lam.size))
                 vec[b, :lam_b.size] = vec_b
@@ -169,15 +168,3 @@ class PlateFE:
         full = np.zeros((self.n, k))
         full[self.free] = vec
         return np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi), full
-
-
-def _lowest_modes(K, M, k):
-    """k lowest eigenpairs of K v = lam M v (SPD K, M) by shift-invert Lanczos about 0."""
-    import scipy.sparse.linalg as spla
-    from . import linalg
-    K = K.tocsc()
-    lu = linalg.factorize(K)
-    OPinv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
-    lam, vec = spla.eigsh(K, k=k, M=M.tocsc(), sigma=0.0, which="LM", OPinv=OPinv)
-    o = np.argsort(lam)
-    return lam[o], vec[:, o]
