@@ -6,8 +6,7 @@ import scipy.sparse.linalg as spla
 from types import SimpleNamespace as NS
 
 from thermoflex_warp.fe.mesh import PlateMesh
-from thermoflex_warp.fe.plate import PlateFE
-from thermoflex_warp.structure.system import bfs_value
+from thermoflex_warp.fe.plate import PlateFE, bfs_value
 
 AL = NS(density=2700.0, youngs_modulus=70e9, poisson_ratio=0.3, expansion=2.0e-5, reference_temperature=293.0)
 

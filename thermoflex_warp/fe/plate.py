@@ -168,3 +168,25 @@ class PlateFE:
         full = np.zeros((self.n, k))
         full[self.free] = vec
         return np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi), full
+
+
+# ------------------------------------------------------------------ host-side BFS basis
+def hermite_np(s, a, i, d):
+    """Cubic Hermite function of node i (0: s = 0, 1: s = 1) at reference s in [0, 1], element
+    size a [m]: its value (d = 0) or its slope dof (d = 1, scaled by a); the host twin of
+    kernels/shape.hermite (the BFS bending basis is hermite(s) hermite(t))."""
+    if i == 0:
+        return 1 - 3 * s ** 2 + 2 * s ** 3 if d == 0 else a * (s - 2 * s ** 2 + s ** 3)
+    return 3 * s ** 2 - 2 * s ** 3 if d == 0 else a * (s ** 3 - s ** 2)
+
+
+def bfs_value(mesh, U, e, s, t):
+    """w [m] at reference point (s, t) of element e from the full nodal dof vector U (6 per node:
+    w, w_x, w_y, w_xy, u, v), by the Bogner-Fox-Schmit basis (the one host-side evaluation)."""
+    corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    w = 0.0
+    for k, node in enumerate(mesh.connectivity[e]):
+        ix, iy = corners[k]
+        for d in range(4):
+            w += hermite_np(s, mesh.a, ix, d % 2) * hermite_np(t, mesh.b, iy, d // 2) * U[6 * node + d]
+    return w

@@ -27,7 +27,7 @@ from ..fe import linalg
 from ..fe.assembly import PatternStack
 from .bodies import FlexiblePlate, ReducedPlate
 from ..fe.mesh import PlateMesh
-from ..fe.plate import PlateFE
+from ..fe.plate import PlateFE, bfs_value
 from ..rotations import skew
 
 SYM_PAIRS = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
@@ -325,20 +325,3 @@ def _block_diag(blocks):
     if len(blocks) == 1:
         return sp.csr_matrix(blocks[0])
     return sp.block_diag(blocks, format="csr")
-
-
-def hermite_np(s, a, i, d):
-    if i == 0:
-        return 1 - 3 * s ** 2 + 2 * s ** 3 if d == 0 else a * (s - 2 * s ** 2 + s ** 3)
-    return 3 * s ** 2 - 2 * s ** 3 if d == 0 else a * (s ** 3 - s ** 2)
-
-
-def bfs_value(mesh, U, e, s, t):
-    """w at reference point (s, t) of element e from nodal dofs U (6 per node)."""
-    corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
-    w = 0.0
-    for k, node in enumerate(mesh.connectivity[e]):
-        ix, iy = corners[k]
-        for d in range(4):
-            w += hermite_np(s, mesh.a, ix, d % 2) * hermite_np(t, mesh.b, iy, d // 2) * U[6 * node + d]
-    return w
