@@ -1,7 +1,6 @@
 """Small cases for the physics tests (built from the bundled default by overrides)."""
 from thermoflex_warp import load_case
-
-SIGMA = 5.670374419e-8
+from thermoflex_warp.constants import SIGMA  # noqa: F401  (the tests' Stefan-Boltzmann constant)
 
 
 def sun_facing_case(**extra):

@@ -10,16 +10,18 @@ from thermoflex_warp.fe.mesh import PlateMesh
 from thermoflex_warp.environment.orbit import Environment, earth_view_factor
 from types import SimpleNamespace as NS
 
+from thermoflex_warp.constants import EARTH_RADIUS as RE
+
 S = 1361.0
 PLATE = NS(top_absorptivity=0.9, bottom_absorptivity=0.4, top_emissivity=0.8, bottom_emissivity=0.7,
            electrical_efficiency=0.0, cell_face="top")
 ENV_ALL = NS(fluxes=("solar", "albedo", "earth_ir"), solar_flux=S, albedo=0.3, earth_ir=237.0)
 
 
-def environment(sun=(1.0, 0.0, 0.0), r_hat=(1.0, 0.0, 0.0), f_sun=1.0, H=6871.0 / 6371.0):
+def environment(sun=(1.0, 0.0, 0.0), r_hat=(1.0, 0.0, 0.0), f_sun=1.0, H=(RE + 500e3) / RE):
     sun = np.asarray(sun, float) / np.linalg.norm(sun)
     r_hat = np.asarray(r_hat, float) / np.linalg.norm(r_hat)
-    return Environment(t=0.0, u=0.0, position=r_hat * H * 6371e3, r_hat=r_hat, velocity=np.zeros(3), sun=sun,
+    return Environment(t=0.0, u=0.0, position=r_hat * H * RE, r_hat=r_hat, velocity=np.zeros(3), sun=sun,
                        f_sun=f_sun, albedo_factor=max(float(r_hat @ sun), 0.0), H=H)
 
 
@@ -58,13 +60,13 @@ def test_zero_in_shadow(device):
 @pytest.mark.parametrize("gamma_deg", [0.0, 40.0, 80.0, 100.0, 150.0, 180.0])
 def test_albedo_and_ir_follow_the_view_factor(device, gamma_deg):
     """albedo = alpha A_E S F(gamma) max(r.s,0), IR = eps J_E F(gamma); bottom face uses pi - gamma."""
-    H = 6871.0 / 6371.0
+    H = (RE + 500e3) / RE
     env = environment(sun=(0.0, 0.0, 1.0), r_hat=(0.0, 0.0, 1.0), f_sun=1.0, H=H)   # nadir = -z
     # top normal = hub z rotated so that the angle to nadir (-z) is gamma
     A = rotvec_to_matrix([0.0, np.radians(180.0 - gamma_deg), 0.0])
     _, h = heater(device)
     q = fluxes(h, env, A)
-    alt = (H - 1.0) * 6371e3
+    alt = (H - 1.0) * RE
     Ft = float(earth_view_factor(alt, np.radians(gamma_deg)))
     Fb = float(earth_view_factor(alt, np.radians(180.0 - gamma_deg)))
     np.testing.assert_allclose(q[..., 2], 0.9 * 0.3 * S * Ft, rtol=1e-12, atol=1e-10)
@@ -77,7 +79,7 @@ def test_kernel_view_factor_matches_numpy(device):
     """The kernel's F(gamma) equals orbit.earth_view_factor over all regimes (both are the exact formula)."""
     g = np.linspace(0.0, np.pi, 4001)
     for alt in (300e3, 500e3, 2000e3, 35786e3):
-        H = (6371e3 + alt) / 6371e3
+        H = (RE + alt) / RE
         np.testing.assert_allclose(view_factor(np.cos(g), H, device), earth_view_factor(alt, g), rtol=1e-12, atol=1e-15)
 
 
@@ -88,7 +90,7 @@ def test_kernel_face_pair_view_factors_match_numpy(device):
     of pi and of the sums allows a few 1e-16 relative)."""
     g = np.linspace(0.0, np.pi, 4001)
     for alt in (300e3, 500e3, 2000e3, 35786e3):
-        H = (6371e3 + alt) / 6371e3
+        H = (RE + alt) / RE
         lim = np.arccos(1.0 / H)
         gs = np.concatenate([g, lim + np.array([-1e-9, -1e-13, 0.0, 1e-13, 1e-9]),
                              np.pi - lim + np.array([-1e-9, -1e-13, 0.0, 1e-13, 1e-9])])

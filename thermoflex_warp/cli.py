@@ -4,6 +4,8 @@ import sys
 import warnings
 from pathlib import Path
 
+from .constants import COUPLING_MODELS, DEFAULT_CASE
+
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 
@@ -23,7 +25,7 @@ def build_parser():
     run.add_argument("--output", "-o", default=None, metavar="DIR",
                      help="output directory (default thermoflex-out/<case name>)")
     run.add_argument("--device", default=None, help="Warp device: cpu | cuda:0 (default: solver.device of the case)")
-    run.add_argument("--coupling", choices=["full", "rigid-thermal", "uncoupled"], default=None,
+    run.add_argument("--coupling", choices=COUPLING_MODELS, default=None,
                      help="coupling model (default: coupling.model of the case)")
     run.add_argument("--t-end", type=float, default=None, metavar="S", help="end time [s] (default solver.t_end)")
     _add_case_overrides(run)
@@ -81,7 +83,6 @@ def build_parser():
 
 def _load(case_arg, sets):
     from .config.case import load_case, parse_set
-    from .constants import DEFAULT_CASE
     case = load_case(case_arg or DEFAULT_CASE)
     if sets:
         case = case.override(dict(parse_set(s) for s in sets))
@@ -234,7 +235,6 @@ def cmd_bench(args):
 
 def cmd_cases(args):
     from .config.case import list_cases
-    from .constants import DEFAULT_CASE
     for name, desc in list_cases():
         mark = " (default)" if name == DEFAULT_CASE else ""
         print(f"{name}{mark}: {desc}")

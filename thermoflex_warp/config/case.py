@@ -8,7 +8,7 @@ fields, defaults, units and checks).  A value the product refuses raises
     >>> case = load_case("leo-solar-array")
     >>> thin = case.override({"plate.0.thickness": 0.001, "solver.t_end": 60.0})
 
-Imports nothing of the project but its own ``config_*`` helpers.
+Imports nothing of the project but its own schema and TOML helpers, ``errors`` and ``constants``.
 """
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 
+from ..constants import DEFAULT_CASE
 from .schema import (
     FLUX_NAMES, Attitude, CaseError, Coupling, Damping, Environment, Hub, Material, Orbit,
     Output, Plate, Solver, Structure, Thermal, build_section, check_name, check_string,
@@ -34,7 +35,6 @@ __all__ = [
     "DEFAULT_CASE",
 ]
 
-DEFAULT_CASE = "leo-solar-array"
 _CASES_PACKAGE = "thermoflex_warp.cases"
 
 #: The plain sections ([name] -> dataclass), in the order they are validated.

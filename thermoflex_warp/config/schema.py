@@ -4,7 +4,7 @@ Each section is a frozen dataclass whose fields are the TOML keys; a field's met
 holds its check, a callable ``check(value, key) -> stored value`` that raises
 :class:`CaseError` naming the dotted key, the value and the allowed range (with its
 unit).  :func:`build_section` turns one TOML table into its dataclass.  Imports nothing of
-the project (DESIGN.md section 3).
+the project but ``errors`` and ``constants`` (DESIGN.md section 3).
 """
 from __future__ import annotations
 
@@ -22,6 +22,7 @@ __all__ = [
 ]
 
 
+from ..constants import COUPLING_MODELS, EARTH_RADIUS, FLUX_NAMES
 from ..errors import _UNSET, CaseError, _show  # noqa: F401  (CaseError is re-exported)
 
 
@@ -213,9 +214,6 @@ def mesh(v, key):
     return out
 
 
-FLUX_NAMES = ("solar", "albedo", "earth_ir")
-
-
 @_checker("a list of distinct names among " + _quoted(FLUX_NAMES) + " (may be empty)")
 def flux_list(v, key):
     if not isinstance(v, (list, tuple)):
@@ -280,7 +278,7 @@ class Orbit:
     altitude: float = _f(500e3, number(">= 100e3 and < 1e8 [m]", lambda x: 100e3 <= x < 1e8))
     beta_deg: float = _f(0.0, number("[-90, 90] [deg]", lambda x: -90.0 <= x <= 90.0))
     phase_deg: float = _f(0.0, number("any finite number [deg]"))
-    earth_radius: float = _f(6371e3, positive("m"))
+    earth_radius: float = _f(EARTH_RADIUS, positive("m"))
     shadow: str = _f("conical", choice("conical", "cylindrical"))
 
 
@@ -380,7 +378,7 @@ class Thermal:
 @dataclass(frozen=True, kw_only=True)
 class Coupling:
     """[coupling]: which normal and attitude the heating sees."""
-    model: str = _f("full", choice("full", "rigid-thermal", "uncoupled"))
+    model: str = _f("full", choice(*COUPLING_MODELS))
 
 
 @dataclass(frozen=True, kw_only=True)

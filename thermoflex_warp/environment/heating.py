@@ -10,12 +10,13 @@ Which normal and attitude the heating sees (DESIGN.md section 2):
 import numpy as np
 import warp as wp
 
+from ..constants import COUPLING_MODELS, FACE_FLUX_NAMES
 from ..kernels import heating as kh
 from ..fe.mesh import PlateMesh
 from ..timing import timed
 
-COUPLING_MODELS = ("full", "rigid-thermal", "uncoupled")
-FLUX_NAMES = ("solar_top", "solar_bottom", "albedo_top", "albedo_bottom", "ir_top", "ir_bottom")
+#: the six absorbed fluxes (constants.FACE_FLUX_NAMES; this name is kept for io/fields.py)
+FLUX_NAMES = FACE_FLUX_NAMES
 
 
 def heating_view(model: str, A_nominal: np.ndarray, A_computed: np.ndarray):
@@ -40,7 +41,7 @@ class PlateHeating:
         self.albedo = float(environment.albedo * environment.solar_flux) if "albedo" in on else 0.0
         self.ir = float(environment.earth_ir) if "earth_ir" in on else 0.0
         eta = float(plate.electrical_efficiency)
-        top_cells = getattr(plate, "cell_face", "top") == "top"
+        top_cells = plate.cell_face == "top"
         self.surface = dict(alpha_top=float(plate.top_absorptivity), alpha_bottom=float(plate.bottom_absorptivity),
                             eps_top=float(plate.top_emissivity), eps_bottom=float(plate.bottom_emissivity),
                             eta_top=eta if top_cells else 0.0, eta_bottom=0.0 if top_cells else eta)

@@ -13,11 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-MU_EARTH = 3.986004418e14  # Earth's gravitational parameter [m^3/s^2]
-SIGMA = 5.670374419e-8  # Stefan-Boltzmann constant [W/(m^2 K^4)]
-AU = 1.495978707e11  # astronomical unit, the sun's distance [m]
-R_SUN = 6.957e8  # solar radius (IAU nominal) [m]
-EARTH_RADIUS = 6371e3  # mean Earth radius [m]
+from ..constants import AU, EARTH_RADIUS, MU_EARTH, R_SUN, SIGMA  # noqa: F401  (re-exported)
 
 __all__ = [
     "MU_EARTH", "SIGMA", "AU", "R_SUN", "EARTH_RADIUS",
@@ -117,10 +113,9 @@ class Orbit:
 
     @classmethod
     def from_case(cls, case):
-        """Build from ``case.orbit`` (duck-typed: altitude, beta_deg, phase_deg, ...)."""
+        """Build from ``case.orbit`` (duck-typed: altitude, beta_deg, phase_deg, earth_radius, shadow)."""
         o = case.orbit
-        return cls(o.altitude, getattr(o, "beta_deg", 0.0), getattr(o, "phase_deg", 0.0),
-                   getattr(o, "earth_radius", EARTH_RADIUS), getattr(o, "shadow", "conical"))
+        return cls(o.altitude, o.beta_deg, o.phase_deg, o.earth_radius, o.shadow)
 
     def __repr__(self):
         return (f"Orbit(altitude={self.altitude!r}, beta_deg={self.beta_deg!r}, "

@@ -15,12 +15,12 @@ import scipy.sparse as sp
 import warp as wp
 
 from . import linalg
+from ..constants import SIGMA
 from .assembly import FixedPattern
 from ..kernels import thermal as kth
 from .mesh import PlateMesh
 from ..timing import timed
 
-SIGMA = kth.SIGMA
 
 
 @dataclass(frozen=True)
