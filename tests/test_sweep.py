@@ -46,3 +46,22 @@ def test_sweep_cli_refuses_a_bad_point_before_starting(capsys):
     from thermoflex_warp.cli import main
     assert main(["sweep", "thermal-flutter", "--param", "plate.0.thickness=0.001,-1"]) == 2
     assert "plate.0.thickness" in capsys.readouterr().err
+
+
+def test_atomic_writes_replace_whole_files_and_clean_up(tmp_path):
+    """io/atomic.py (the sweep's tables, params and figure): the file is replaced whole, and a write
+    that fails leaves the previous file and no temporary file."""
+    import numpy as np
+
+    from thermoflex_warp.io.atomic import atomic_savez, atomic_write_bytes
+    p = tmp_path / "a.json"
+    atomic_write_bytes(p, b"one")
+    atomic_write_bytes(p, b"two")
+    assert p.read_bytes() == b"two"
+    atomic_savez(tmp_path / "z.npz", {"x": np.arange(3)})
+    with np.load(tmp_path / "z.npz") as z:
+        assert z["x"].tolist() == [0, 1, 2]
+    with pytest.raises(TypeError):
+        atomic_write_bytes(p, "not bytes")
+    assert p.read_bytes() == b"two"
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["a.json", "z.npz"]

@@ -21,7 +21,9 @@ import json
 import os
 from pathlib import Path
 
-from .io.results import atomic_write_bytes
+from .config.toml_text import tomllib
+from .io.atomic import atomic_savefig, atomic_write_bytes
+from .io.results import jsonable
 
 FIGURES = ("max_abs_tip_deflection_m", "max_abs_tip_temperature_difference_K", "max_temperature_K",
            "min_temperature_K", "max_attitude_error_deg")
@@ -39,8 +41,6 @@ def expand(params):
 
 def run_point(case_toml, overrides, directory, kind="coupled", t_end=None, device=None):
     """Run one sweep point into ``directory`` (on a worker); returns its table row."""
-    import tomllib
-
     from .config.case import Case
     from .simulation import Simulation
     d = Path(directory)
@@ -48,7 +48,7 @@ def run_point(case_toml, overrides, directory, kind="coupled", t_end=None, devic
     if done.exists():
         try:
             s = json.loads(done.read_text())
-            if s.get("completed") and json.loads((d / "params.json").read_text()) == _jsonable(overrides):
+            if s.get("completed") and json.loads((d / "params.json").read_text()) == jsonable(overrides):
                 return _row(overrides, s, d, skipped=True)
         except (OSError, ValueError):
             pass
@@ -56,7 +56,7 @@ def run_point(case_toml, overrides, directory, kind="coupled", t_end=None, devic
     sim = Simulation(case, device=device or os.environ.get("THERMOFLEX_DEVICE"),
                      thermal_only=kind == "thermal-only", mechanical_only=kind == "mechanical-only")
     d.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(d / "params.json", json.dumps(_jsonable(overrides)).encode())
+    atomic_write_bytes(d / "params.json", json.dumps(jsonable(overrides)).encode())
     from .solvers.integrator import ConvergenceError
     try:
         res = sim.run(t_end=t_end, progress=False, checkpoint_dir=d)
@@ -66,12 +66,8 @@ def run_point(case_toml, overrides, directory, kind="coupled", t_end=None, devic
     return _row(overrides, res.summary(), d)
 
 
-def _jsonable(x):
-    return json.loads(json.dumps(x, default=float))
-
-
 def _row(overrides, summary, d, skipped=False):
-    row = {"case_dir": d.name, **_jsonable(overrides), "completed": bool(summary.get("completed", True)),
+    row = {"case_dir": d.name, **jsonable(overrides), "completed": bool(summary.get("completed", True)),
            "wall_time_s": summary.get("wall_time_s"), "device": summary.get("device"), "skipped": skipped}
     row.update({k: summary.get("peaks", {}).get(k) for k in FIGURES})
     return row
@@ -170,6 +166,5 @@ def plot_table(rows, path):
             ax.set_ylabel(f, fontsize=7)
             ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(str(path) + ".tmp.png", dpi=100)
+    atomic_savefig(fig, path, dpi=100)
     plt.close(fig)
-    os.replace(str(path) + ".tmp.png", path)

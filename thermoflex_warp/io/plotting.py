@@ -66,8 +66,6 @@ def summary_figure(results, path):
     kind = results.meta.get("run_kind", "")
     fig.suptitle(f"{title}  ({kind}, {results.meta.get('coupling', '')}; grey: shadow)", fontsize=10)
     fig.tight_layout()
-    tmp = str(path) + ".tmp.png"
-    fig.savefig(tmp, dpi=110)
+    from .atomic import atomic_savefig
+    atomic_savefig(fig, path, dpi=110)
     plt.close(fig)
-    import os
-    os.replace(tmp, path)

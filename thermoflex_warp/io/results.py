@@ -2,15 +2,17 @@
 
 ``DIR/results.npz`` (arrays below), ``DIR/summary.json`` (case, versions, device, wall
 time, conventions, units, peaks), ``DIR/summary.png`` and ``DIR/case.toml``.  Files are
-written to a temporary name and renamed, so a crash leaves the previous file or the new
-one, never a torn file.
+written to a temporary name and renamed (io/atomic.py), so a crash leaves the previous file or
+the new one, never a torn file.
 """
 import json
-import os
 import platform
 from pathlib import Path
 
 import numpy as np
+
+# the atomic writes live in io/atomic.py; re-exported here for io/checkpoint.py and bench.py
+from .atomic import atomic_savez, atomic_write_bytes  # noqa: F401
 
 # name -> (unit, shape, meaning); "plate" = last axis indexes the plates.
 ARRAYS = {
@@ -47,25 +49,6 @@ CONVENTIONS = {
 }
 
 
-def atomic_write_bytes(path: Path, data: bytes):
-    """Write data to path through a temporary file and a rename (never a half-written file)."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def atomic_savez(path: Path, arrays: dict):
-    tmp = path.with_name(path.name + ".tmp.npz")
-    with open(tmp, "wb") as f:
-        np.savez(f, **arrays)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
 def versions() -> dict:
     import scipy
     import warp
@@ -81,11 +64,13 @@ def versions() -> dict:
     return out
 
 
-def _jsonable(x):
+def jsonable(x):
+    """x with numpy arrays and scalars made Python lists and numbers, tuples made lists and dict
+    keys made strings (the one JSON-safe converter of the package)."""
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, np.ndarray):
         return x.tolist()
     if isinstance(x, np.generic):
@@ -138,7 +123,7 @@ class Results:
         s["conventions"] = CONVENTIONS
         s["arrays"] = {k: {"unit": ARRAYS[k][0], "shape": ARRAYS[k][1], "meaning": ARRAYS[k][2]}
                        if k in ARRAYS else {"shape": str(v.shape)} for k, v in self.arrays.items()}
-        return _jsonable(s)
+        return jsonable(s)
 
     def save(self, directory, figure=True) -> Path:
         """Write results.npz, summary.json (and summary.png) into ``directory``; returns it."""
