@@ -16,12 +16,16 @@ def _add_case_overrides(p):
                         "VALUE is parsed as TOML")
 
 
+def _add_case_argument(p):
+    p.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+
+
 def build_parser():
     ap = argparse.ArgumentParser(prog="thermoflex", description=(
         "Rigid-flexible-thermal coupled dynamics of a satellite with flexible solar-array plates in LEO."))
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
     run = sub.add_parser("run", help="run a case (bundled name or TOML path; default: the default bundled case)")
-    run.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+    _add_case_argument(run)
     run.add_argument("--output", "-o", default=None, metavar="DIR",
                      help="output directory (default thermoflex-out/<case name>)")
     run.add_argument("--device", default=None, help="Warp device: cpu | cuda:0 (default: solver.device of the case)")
@@ -36,13 +40,13 @@ def build_parser():
     run.add_argument("--resume", default=None, metavar="DIR",
                      help="continue the run in DIR from its last checkpoint (the case is read back from DIR)")
     md = sub.add_parser("modes", help="natural frequencies [Hz]: each plate clamped, and the free-floating satellite")
-    md.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+    _add_case_argument(md)
     md.add_argument("--count", type=int, default=6, help="frequencies per list (default 6)")
     md.add_argument("--json", action="store_true", help="print one JSON object")
     md.add_argument("--device", default=None, help="Warp device for the element kernels")
     _add_case_overrides(md)
     sb = sub.add_parser("stability", help="linearised thermal-flutter analysis about the steady sunlit state")
-    sb.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+    _add_case_argument(sb)
     sb.add_argument("--json", action="store_true", help="print one JSON object")
     sb.add_argument("--device", default=None, help="Warp device for the kernels")
     _add_case_overrides(sb)
@@ -60,7 +64,7 @@ def build_parser():
     g2.add_argument("--thermal-only", action="store_true")
     g2.add_argument("--mechanical-only", action="store_true")
     ck = sub.add_parser("check", help="validate a case (and its structural step) without running it")
-    ck.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+    _add_case_argument(ck)
     _add_case_overrides(ck)
     bn = sub.add_parser("bench", help="the performance table: assembly (vs scikit-fem), heating kernel, coupled step")
     bn.add_argument("--device", default="cpu")

@@ -12,6 +12,11 @@ def skew(v):
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
+def skew_square(v):
+    """skew(v)^2 = v v^T - |v|^2 I (``skew_square(w) @ u == w x (w x u)``: the centrifugal tensor)."""
+    return np.outer(v, v) - (v @ v) * np.eye(3)
+
+
 def quat_to_matrix(q):
     x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
     return np.array([

@@ -177,13 +177,10 @@ class AttitudeModel:
         return self.A0 @ rotvec_to_matrix(axis * th), axis * dth, axis * ddth
 
     def nominal(self, t):
-        """(A, omega) of the nominal attitude at t."""
-        if self.mode == "prescribed":
-            A, w, _ = self.prescribed(t)
-            return A, w
+        """(A, omega) of the nominal attitude at t: the target (controlled), else the rigid-plate motion."""
         if self.mode == "controlled":
             return self._target(t)
-        return self._rigid.state(t)
+        return self.rigid(t)
 
     def rigid(self, t):
         """(A, omega) of the satellite with its plates rigid (the attitude of a thermal-only run)."""

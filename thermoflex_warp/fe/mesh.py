@@ -114,24 +114,11 @@ class PlateMesh:
         """(points (nq, 2) in reference (s, t), weights (nq,) summing to 1)."""
         return gauss_square(self.quad_order)
 
-    @cached_property
-    def quadrature_points(self) -> np.ndarray:
-        """(n_elements, nq, 2) quadrature points (x, y) in plate axes [m]."""
-        st, _ = self.quadrature
-        o = self.element_origin
-        return np.stack([o[:, None, 0] + self.a * st[None, :, 0],
-                         o[:, None, 1] + self.b * st[None, :, 1]], axis=-1)
-
     def to_hub(self, xy: np.ndarray, z=0.0) -> np.ndarray:
         """Plate-axes points (..., 2) (and normal offset z) -> hub axes (..., 3) [m]."""
         xy = np.asarray(xy, dtype=float)
         p = np.concatenate([xy, np.broadcast_to(z, xy.shape[:-1])[..., None]], axis=-1)
         return self.root + p @ self.C_BP.T
-
-    @cached_property
-    def quadrature_positions_hub(self) -> np.ndarray:
-        """(n_elements, nq, 3) quadrature points in hub axes [m] (undeformed mid-surface)."""
-        return self.to_hub(self.quadrature_points)
 
     def locate(self, x: float, y: float):
         """Element and reference coordinates (s, t) of a plate point (x, y) [m]."""

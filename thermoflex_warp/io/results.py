@@ -49,6 +49,18 @@ CONVENTIONS = {
 }
 
 
+#: summary peak -> (how, of which array), in the order of summary.json
+PEAKS = (
+    ("max_abs_tip_deflection_m", lambda x: np.max(np.abs(x)), "tip_deflection"),
+    ("max_temperature_K", np.max, "temperature_max"),
+    ("min_temperature_K", np.min, "temperature_min"),
+    ("max_tip_temperature_K", np.max, "tip_temperature_mean"),
+    ("min_tip_temperature_K", np.min, "tip_temperature_mean"),
+    ("max_abs_tip_temperature_difference_K", lambda x: np.max(np.abs(x)), "tip_temperature_difference"),
+    ("max_attitude_error_deg", np.max, "attitude_error_deg"),
+)
+
+
 def versions() -> dict:
     import scipy
     import warp
@@ -103,18 +115,9 @@ class Results:
         """Largest |tip deflection|, extreme temperatures, largest |temperature difference|, attitude error."""
         a = self.arrays
         out = {}
-        if "tip_deflection" in a and a["tip_deflection"].size:
-            out["max_abs_tip_deflection_m"] = float(np.max(np.abs(a["tip_deflection"])))
-        if "temperature_max" in a and a["temperature_max"].size:
-            out["max_temperature_K"] = float(np.max(a["temperature_max"]))
-            out["min_temperature_K"] = float(np.min(a["temperature_min"]))
-        if "tip_temperature_mean" in a and a["tip_temperature_mean"].size:
-            out["max_tip_temperature_K"] = float(np.max(a["tip_temperature_mean"]))
-            out["min_tip_temperature_K"] = float(np.min(a["tip_temperature_mean"]))
-        if "tip_temperature_difference" in a and a["tip_temperature_difference"].size:
-            out["max_abs_tip_temperature_difference_K"] = float(np.max(np.abs(a["tip_temperature_difference"])))
-        if "attitude_error_deg" in a and a["attitude_error_deg"].size:
-            out["max_attitude_error_deg"] = float(np.max(a["attitude_error_deg"]))
+        for name, peak, of in PEAKS:
+            if of in a and a[of].size:
+                out[name] = float(peak(a[of]))
         return out
 
     def summary(self) -> dict:

@@ -18,7 +18,7 @@ e.g. the centrifugal force ``sum_ij W_ij B_ij`` with W = skew(w_P)^2, the Coriol
 import numpy as np
 import scipy.sparse as sp
 
-from ..rotations import skew
+from ..rotations import skew, skew_square
 
 EPS = np.zeros((3, 3, 3))
 EPS[0, 1, 2] = EPS[1, 2, 0] = EPS[2, 0, 1] = 1.0
@@ -101,7 +101,7 @@ class FlexiblePlate:
     def centrifugal(self, omega, B):
         """int rho N_bar^T w x (w x u_bar), shape (nf,) [N]."""
         wP = self.C.T @ omega
-        W = np.outer(wP, wP) - (wP @ wP) * np.eye(3)
+        W = skew_square(wP)
         return np.einsum("ij,ijk->k", W, B)
 
     def coriolis(self, omega, qd):
@@ -123,10 +123,6 @@ class FlexiblePlate:
         wP = self.C.T @ omega
         G = np.einsum("k,ijk->ij", qd, B)     # G_ij = int rho (N q')_i rho_P,j
         return self.C @ (2.0 * (np.trace(G) * wP - G @ wP))
-
-    def euler_force(self, B):
-        """d/d(w') of int rho N_bar^T (w' x u_bar): (nf, 3) = rotation_coupling^T (mass symmetry)."""
-        return self.rotation_coupling(B).T
 
     # ------------------------------------------------------------------ full-dof maps
     def expand(self, q):

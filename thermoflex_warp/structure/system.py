@@ -28,7 +28,7 @@ from ..fe.assembly import PatternStack
 from .bodies import FlexiblePlate, ReducedPlate
 from ..fe.mesh import PlateMesh
 from ..fe.plate import PlateFE, bfs_value
-from ..rotations import skew
+from ..rotations import skew, skew_square
 
 SYM_PAIRS = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
 
@@ -95,10 +95,11 @@ class PlateStiffening:
         return fe.reduce(fe.geometric_stiffness(N, element_constant=True)).tocsr()
 
     def coefficients(self, a_P, wd_P, w_P):
-        W = np.outer(w_P, w_P) - (w_P @ w_P) * np.eye(3)
+        W = skew_square(w_P)
         return np.concatenate([a_P, wd_P, [W[i, j] for i, j in SYM_PAIRS]])
 
     def inertial(self, a_P, wd_P, w_P):
+        """Kg of the inertial membrane loads: the unit-load matrices combined by the frame motion."""
         return self.unit.combine(self.coefficients(a_P, wd_P, w_P))
 
     def thermal(self, T):
@@ -123,8 +124,7 @@ class ReducedStiffening:
         self.coefficients = full.coefficients
         self._prestress = None
 
-    def inertial(self, a_P, wd_P, w_P):
-        return self.unit.combine(self.coefficients(a_P, wd_P, w_P))
+    inertial = PlateStiffening.inertial          # the same combination, of the projected unit matrices
 
     def thermal(self, T):
         P = self.body.Phi
@@ -222,10 +222,6 @@ class Structure:
         r_c = R + A @ S / self.mass
         return p, H_O - np.cross(r_c, p)
 
-    def center_of_mass(self, A, R, q):
-        S = sum(b.first_moment(qp) for b, qp in zip(self.bodies, self.split(q)))
-        return R + A @ S / self.mass
-
     # ------------------------------------------------------------------ forces
     def geometric_stiffness(self, A, Rdd, w, wd):
         """Block-diagonal Kg (free dofs) of the inertial membrane loads for the current frame motion
@@ -267,7 +263,7 @@ class Structure:
         blocks = []
         for b in self.bodies:
             wP = b.C.T @ w
-            W = np.outer(wP, wP) - (wP @ wP) * np.eye(3)
+            W = skew_square(wP)
             blocks.append(b.S_stack.combine(W.ravel()))
         return _block_diag(blocks)
 
@@ -310,13 +306,6 @@ class Structure:
             else:
                 out.assign(b.nodal(qp)[:, :4].copy())
         return outs
-
-    def nodal_slopes(self, q):
-        """Per plate (n_nodes, 4) arrays (w, w_x, w_y, w_xy) for the heating kernel."""
-        out = []
-        for b, qp in zip(self.bodies, self.split(q)):
-            out.append(b.nodal(qp)[:, :4].copy())
-        return out
 
 
 def _block_diag(blocks):
