@@ -91,11 +91,11 @@ def test_divergence_stops_with_a_message_and_keeps_the_record(tmp_path):
 
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
-from thermoflex_warp.config.case import SECTIONS, Material, Plate  # noqa: E402
+from thermoflex_warp.config.case import SECTIONS, MaterialSection, PlateSection  # noqa: E402
 
 CLI_KEYS = ([f"{s}.{k}" for s, cls in SECTIONS.items() for k in cls.__dataclass_fields__]
-            + [f"plate.0.{k}" for k in Plate.__dataclass_fields__]
-            + [f"materials.aluminium.{k}" for k in Material.__dataclass_fields__] + ["orbit.nonsense", "plate.3.length"])
+            + [f"plate.0.{k}" for k in PlateSection.__dataclass_fields__]
+            + [f"materials.aluminium.{k}" for k in MaterialSection.__dataclass_fields__] + ["orbit.nonsense", "plate.3.length"])
 TEXT = st.one_of(st.text(max_size=12), st.floats().map(repr), st.integers().map(str), st.sampled_from(
     ["true", "[1, 2]", "[0.0, 0.0, 0.0]", '"x"', "[[1, 0], [0, 1]]", "-1", "1e400", "nan", "[]", "{a = 1}"]))
 

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from thermoflex_warp.config.case import (
-    SECTIONS, Case, CaseError, Material, Plate, case_to_toml, check_time_step,
+    SECTIONS, Case, CaseError, MaterialSection, PlateSection, case_to_toml, check_time_step,
     first_clamped_frequency_estimate, list_cases, load_case, parse_param, parse_set,
     time_step_limit,
 )
@@ -84,8 +84,8 @@ def test_bundled_case_loads_and_lists(case):
     names = [n for n, _ in list_cases()]
     assert BUNDLED in names and names == sorted(names)
     assert dict(list_cases())[BUNDLED] == case.description
-    assert len(case.plates) == 1 and isinstance(case.plates[0], Plate)
-    assert isinstance(case.material_of(0), Material)
+    assert len(case.plates) == 1 and isinstance(case.plates[0], PlateSection)
+    assert isinstance(case.material_of(0), MaterialSection)
     assert case.plates[0].normal_axis == (0.0, 0.0, -1.0)
     assert case.material_of(0).conductivity_z == 167.0
 
@@ -465,8 +465,8 @@ def test_check_time_step(case):
 KNOWN_KEYS = (["name", "description", "plate", "materials", "materials.aluminium"]
               + list(SECTIONS)
               + [f"{s}.{k}" for s, cls in SECTIONS.items() for k in cls.__dataclass_fields__]
-              + [f"plate.0.{k}" for k in Plate.__dataclass_fields__]
-              + [f"materials.aluminium.{k}" for k in Material.__dataclass_fields__])
+              + [f"plate.0.{k}" for k in PlateSection.__dataclass_fields__]
+              + [f"materials.aluminium.{k}" for k in MaterialSection.__dataclass_fields__])
 GARBAGE = st.one_of(st.text(), st.floats(), st.integers(), st.booleans(), st.lists(st.floats()),
                     st.lists(st.integers(), max_size=5),
                     st.lists(st.lists(st.floats(), max_size=4), max_size=4))

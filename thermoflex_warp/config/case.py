@@ -22,16 +22,18 @@ from importlib import resources
 
 from ..constants import DEFAULT_CASE
 from .schema import (
-    FLUX_NAMES, Attitude, CaseError, Coupling, Damping, Environment, Hub, Material, Orbit,
-    Output, Plate, Solver, Structure, Thermal, build_section, check_name, check_string,
+    FLUX_NAMES, AttitudeSection, CaseError, CouplingSection, DampingSection, EnvironmentSection,
+    HubSection, MaterialSection, OrbitSection, OutputSection, PlateSection, SolverSection,
+    StructureSection, ThermalSection, build_section, check_name, check_string,
 )
 from .toml_text import DOTTED_KEY, dumps, parse_param, parse_set, parse_value, tomllib
 
 __all__ = [
     "Case", "CaseError", "load_case", "list_cases", "parse_set", "parse_param", "parse_value",
     "case_to_toml", "first_clamped_frequency_estimate", "time_step_limit", "check_time_step",
-    "Orbit", "Environment", "Hub", "Attitude", "Plate", "Material", "Thermal", "Coupling",
-    "Structure", "Damping", "Solver", "Output", "SECTIONS", "TOP_LEVEL_KEYS", "FLUX_NAMES",
+    "OrbitSection", "EnvironmentSection", "HubSection", "AttitudeSection", "PlateSection",
+    "MaterialSection", "ThermalSection", "CouplingSection", "StructureSection", "DampingSection",
+    "SolverSection", "OutputSection", "SECTIONS", "TOP_LEVEL_KEYS", "FLUX_NAMES",
     "DEFAULT_CASE",
 ]
 
@@ -39,9 +41,10 @@ _CASES_PACKAGE = "thermoflex_warp.cases"
 
 #: The plain sections ([name] -> dataclass), in the order they are validated.
 SECTIONS = {
-    "orbit": Orbit, "environment": Environment, "hub": Hub, "attitude": Attitude,
-    "thermal": Thermal, "coupling": Coupling, "structure": Structure, "damping": Damping,
-    "solver": Solver, "output": Output,
+    "orbit": OrbitSection, "environment": EnvironmentSection, "hub": HubSection,
+    "attitude": AttitudeSection, "thermal": ThermalSection, "coupling": CouplingSection,
+    "structure": StructureSection, "damping": DampingSection, "solver": SolverSection,
+    "output": OutputSection,
 }
 TOP_LEVEL_KEYS = ("name", "description", *SECTIONS, "plate", "materials")
 
@@ -49,23 +52,23 @@ TOP_LEVEL_KEYS = ("name", "description", *SECTIONS, "plate", "materials")
 @dataclass(frozen=True)
 class Case:
     """A validated case.  Sections are frozen dataclasses; ``plates`` is a tuple of
-    :class:`Plate` (TOML ``[[plate]]``); ``materials`` a read-only mapping NAME ->
-    :class:`Material`.  ``raw`` is the case as plain TOML data (overrides applied, defaults
+    :class:`PlateSection` (TOML ``[[plate]]``); ``materials`` a read-only mapping NAME ->
+    :class:`MaterialSection`.  ``raw`` is the case as plain TOML data (overrides applied, defaults
     not filled), a fresh deep copy on each access.  ``source`` (a path or
     ``"bundled:<name>"``) does not take part in equality."""
 
     name: str
     description: str
-    orbit: Orbit
-    environment: Environment
-    hub: Hub
-    attitude: Attitude
-    thermal: Thermal
-    coupling: Coupling
-    structure: Structure
-    damping: Damping
-    solver: Solver
-    output: Output
+    orbit: OrbitSection
+    environment: EnvironmentSection
+    hub: HubSection
+    attitude: AttitudeSection
+    thermal: ThermalSection
+    coupling: CouplingSection
+    structure: StructureSection
+    damping: DampingSection
+    solver: SolverSection
+    output: OutputSection
     plates: tuple
     materials: Mapping = field(hash=False)
     source: str = field(default="<dict>", compare=False)
@@ -87,7 +90,7 @@ class Case:
         """The case as plain TOML data (a deep copy of ``raw``)."""
         return copy.deepcopy(self._raw)
 
-    def material_of(self, plate_index: int) -> Material:
+    def material_of(self, plate_index: int) -> MaterialSection:
         return self.materials[self.plates[plate_index].material]
 
     # -- overrides ---------------------------------------------------------------------
@@ -138,7 +141,7 @@ def _validate(raw: dict, source: str, default_name: str) -> Case:
         if not DOTTED_KEY.match(mname) or "." in mname:
             raise CaseError(f"materials.{mname}", reason="not a usable material name",
                             allowed="letters, digits, _ and -")
-        materials[mname] = build_section(Material, table, f"materials.{mname}",
+        materials[mname] = build_section(MaterialSection, table, f"materials.{mname}",
                                          "[materials.NAME]")
 
     if "plate" not in raw:
@@ -152,7 +155,7 @@ def _validate(raw: dict, source: str, default_name: str) -> Case:
         raise CaseError("plate", plates_raw, "no plate", "one or more [[plate]] tables")
     plates = []
     for i, table in enumerate(plates_raw):
-        plate = build_section(Plate, table, f"plate.{i}", "[[plate]]")
+        plate = build_section(PlateSection, table, f"plate.{i}", "[[plate]]")
         if plate.material not in materials:
             defined = ", ".join(sorted(materials)) or "none"
             raise CaseError(f"plate.{i}.material", plate.material, "no such material",
@@ -278,7 +281,7 @@ def case_to_toml(case) -> str:
 _BETA1 = 1.8751040687  # first root of cos(b) cosh(b) = -1 (clamped-free beam)
 
 
-def first_clamped_frequency_estimate(plate: Plate, material: Material) -> float:
+def first_clamped_frequency_estimate(plate: PlateSection, material: MaterialSection) -> float:
     """First bending frequency [Hz] of the plate as an Euler-Bernoulli cantilever of length
     L with the plate rigidity D = E h^3 / (12 (1 - nu^2)):
     omega1 = 1.8751040687^2 sqrt(D / (rho h)) / L^2."""

@@ -1,6 +1,7 @@
 """Schema of a case file: :class:`CaseError`, the checks, and the section dataclasses.
 
-Each section is a frozen dataclass whose fields are the TOML keys; a field's metadata
+Each section is a frozen dataclass, named ``<Section>Section`` (``[orbit]`` -> OrbitSection, so
+that no name clashes with a model class), whose fields are the TOML keys; a field's metadata
 holds its check, a callable ``check(value, key) -> stored value`` that raises
 :class:`CaseError` naming the dotted key, the value and the allowed range (with its
 unit).  :func:`build_section` turns one TOML table into its dataclass.  Imports nothing of
@@ -16,8 +17,9 @@ from dataclasses import MISSING, dataclass, field, fields, replace
 import numpy as np
 
 __all__ = [
-    "CaseError", "Orbit", "Environment", "Hub", "Attitude", "Plate", "Material", "Thermal",
-    "Coupling", "Structure", "Damping", "Solver", "Output", "build_section", "check_name",
+    "CaseError", "OrbitSection", "EnvironmentSection", "HubSection", "AttitudeSection",
+    "PlateSection", "MaterialSection", "ThermalSection", "CouplingSection", "StructureSection",
+    "DampingSection", "SolverSection", "OutputSection", "build_section", "check_name",
     "check_string", "unknown_key_error", "FLUX_NAMES",
 ]
 
@@ -273,7 +275,7 @@ def _f(default, check):
 
 
 @dataclass(frozen=True, kw_only=True)
-class Orbit:
+class OrbitSection:
     """[orbit]: circular orbit; angles in degrees."""
     altitude: float = _f(500e3, number(">= 100e3 and < 1e8 [m]", lambda x: 100e3 <= x < 1e8))
     beta_deg: float = _f(0.0, number("[-90, 90] [deg]", lambda x: -90.0 <= x <= 90.0))
@@ -283,7 +285,7 @@ class Orbit:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Environment:
+class EnvironmentSection:
     """[environment]: solar flux S, albedo factor A_E, Earth IR exitance J_E."""
     solar_flux: float = _f(1361.0, nonneg("W/m^2"))
     albedo: float = _f(0.30, fraction())
@@ -292,7 +294,7 @@ class Environment:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Hub:
+class HubSection:
     """[hub]: the rigid hub; inertia about its centre of mass in hub axes [kg m^2]."""
     mass: float = _f(500.0, positive("kg"))
     inertia: tuple = _f(((400.0, 0.0, 0.0), (0.0, 400.0, 0.0), (0.0, 0.0, 300.0)), inertia)
@@ -301,7 +303,7 @@ class Hub:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Attitude:
+class AttitudeSection:
     """[attitude]: mode, initial state, prescribed profile, controller gains."""
     mode: str = _f("free", choice("free", "prescribed", "controlled"))
     initial: object = _f("nadir", orientation)
@@ -316,7 +318,7 @@ class Attitude:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Plate:
+class PlateSection:
     """[[plate]]: one thin rectangular panel clamped at its root edge (plate axes P:
     x along ``span_axis``, z along ``normal_axis`` (the top face), y = z x x)."""
     length: float = _f(REQUIRED, positive("m"))
@@ -352,7 +354,7 @@ class Plate:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Material:
+class MaterialSection:
     """[materials.NAME]: isotropic material; ``conductivity_z`` through the thickness."""
     density: float = _f(REQUIRED, positive("kg/m^3"))
     youngs_modulus: float = _f(REQUIRED, positive("Pa"))
@@ -370,33 +372,33 @@ class Material:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Thermal:
+class ThermalSection:
     """[thermal]: uniform initial temperature T0 (T1 starts at 0)."""
     initial_temperature: float = _f(290.0, positive("K"))
 
 
 @dataclass(frozen=True, kw_only=True)
-class Coupling:
+class CouplingSection:
     """[coupling]: which normal and attitude the heating sees."""
     model: str = _f("full", choice(*COUPLING_MODELS))
 
 
 @dataclass(frozen=True, kw_only=True)
-class Structure:
+class StructureSection:
     """[structure]: geometric stiffening on/off; modes = 0 full FE model, N > 0 reduced."""
     geometric_stiffening: bool = _f(True, boolean)
     modes: int = _f(0, integer("an integer >= 0", lambda x: x >= 0))
 
 
 @dataclass(frozen=True, kw_only=True)
-class Damping:
+class DampingSection:
     """[damping]: Rayleigh damping C = a_M M + b_K K."""
     rayleigh_mass: float = _f(0.0, nonneg("1/s"))
     rayleigh_stiffness: float = _f(0.0, nonneg("s"))
 
 
 @dataclass(frozen=True, kw_only=True)
-class Solver:
+class SolverSection:
     """[solver]: time step, end time, generalised-alpha rho_inf, Newton settings."""
     dt: float = _f(0.05, positive("s"))
     t_end: float = _f(600.0, positive("s"))
@@ -410,7 +412,7 @@ class Solver:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Output:
+class OutputSection:
     """[output]: record every N steps, nodal fields, checkpoint every N steps (0: none)."""
     every: int = _f(1, integer("an integer >= 1 [steps]", lambda x: x >= 1))
     fields: bool = _f(False, boolean)

@@ -24,8 +24,8 @@ from ..timing import timed
 
 
 @dataclass(frozen=True)
-class ThermalSection:
-    """Per-plate through-thickness data [SI]."""
+class ThroughThickness:
+    """Per-plate through-thickness data [SI] (``PlateThermal.section``)."""
 
     h: float
     rho_c: float
@@ -53,7 +53,7 @@ class PlateThermal:
     def __init__(self, mesh: PlateMesh, plate, material, hub_temperature: float, device="cpu"):
         self.mesh = mesh
         self.device = device
-        self.section = ThermalSection(
+        self.section = ThroughThickness(
             h=float(plate.thickness), rho_c=float(material.density * material.specific_heat),
             k=float(material.conductivity), k_z=float(material.conductivity_z),
             eps_top=float(plate.top_emissivity), eps_bottom=float(plate.bottom_emissivity))
