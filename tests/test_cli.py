@@ -110,3 +110,13 @@ def test_any_override_is_valid_or_exit_2_never_a_traceback(capsys, key, text):
     assert rc in (0, 2)
     if rc == 2:
         assert "Traceback" not in err and "invalid case" in err
+
+
+def test_run_names_its_kind_and_the_coupling_model_used(tmp_path, capsys):
+    """The first line of `thermoflex run --coupling uncoupled` names the run kind and the coupling
+    model the run used (not the case's)."""
+    rc = main(["run", "--coupling", "uncoupled", "--t-end", "0.1", "--no-progress", "--output", str(tmp_path),
+               "--set", "plate.0.mesh=[2, 1]"])
+    assert rc == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert "(coupled, coupling model uncoupled)" in first

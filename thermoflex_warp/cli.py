@@ -135,12 +135,18 @@ def _run_and_save(sim, case, out, args):
         return EXIT_DIVERGED
     res.save(out)
     pk = res.peaks()
-    print(f"{case.name} ({res.meta['run_kind']}): {res.meta['steps']} steps to t = {res.meta['t_end_s']:.1f} s on {res.meta['device']} "
+    print(f"{case.name} ({_run_label(res.meta)}): {res.meta['steps']} steps to t = {res.meta['t_end_s']:.1f} s on {res.meta['device']} "
           f"in {res.meta['wall_time_s']:.1f} s (Newton iterations: {res.meta['newton_iterations_total']})")
     for k, v in pk.items():
         print(f"  {k}: {v:.6g}")
     print(f"  wrote {out / 'results.npz'}, {out / 'summary.json'}, {out / 'summary.png'}")
     return 0
+
+
+def _run_label(meta):
+    """The run kind and, where the heating takes part, the coupling model the run used."""
+    kind = meta["run_kind"]
+    return kind if kind == "mechanical-only" else f"{kind}, coupling model {meta.get('coupling')}"
 
 
 def cmd_modes(args):
