@@ -12,11 +12,10 @@ Element dof order: (T0, T1) at corner 0, 1, 2, 3 -> local index 2 k + field.
 """
 import warp as wp
 
+from ..constants import SIGMA  # Stefan-Boltzmann [W/(m^2 K^4)]
 from . import shape
 
 wp.set_module_options({"enable_backward": False})
-
-SIGMA = 5.670374419e-8
 
 
 @wp.struct

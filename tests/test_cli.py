@@ -91,11 +91,11 @@ def test_divergence_stops_with_a_message_and_keeps_the_record(tmp_path):
 
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
-from thermoflex_warp.config.case import SECTIONS, Material, Plate  # noqa: E402
+from thermoflex_warp.config.case import SECTIONS, MaterialSection, PlateSection  # noqa: E402
 
 CLI_KEYS = ([f"{s}.{k}" for s, cls in SECTIONS.items() for k in cls.__dataclass_fields__]
-            + [f"plate.0.{k}" for k in Plate.__dataclass_fields__]
-            + [f"materials.aluminium.{k}" for k in Material.__dataclass_fields__] + ["orbit.nonsense", "plate.3.length"])
+            + [f"plate.0.{k}" for k in PlateSection.__dataclass_fields__]
+            + [f"materials.aluminium.{k}" for k in MaterialSection.__dataclass_fields__] + ["orbit.nonsense", "plate.3.length"])
 TEXT = st.one_of(st.text(max_size=12), st.floats().map(repr), st.integers().map(str), st.sampled_from(
     ["true", "[1, 2]", "[0.0, 0.0, 0.0]", '"x"', "[[1, 0], [0, 1]]", "-1", "1e400", "nan", "[]", "{a = 1}"]))
 
@@ -110,3 +110,13 @@ def test_any_override_is_valid_or_exit_2_never_a_traceback(capsys, key, text):
     assert rc in (0, 2)
     if rc == 2:
         assert "Traceback" not in err and "invalid case" in err
+
+
+def test_run_names_its_kind_and_the_coupling_model_used(tmp_path, capsys):
+    """The first line of `thermoflex run --coupling uncoupled` names the run kind and the coupling
+    model the run used (not the case's)."""
+    rc = main(["run", "--coupling", "uncoupled", "--t-end", "0.1", "--no-progress", "--output", str(tmp_path),
+               "--set", "plate.0.mesh=[2, 1]"])
+    assert rc == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert "(coupled, coupling model uncoupled)" in first

@@ -17,7 +17,7 @@ from scipy.linalg import expm
 from thermoflex_warp.solvers.integrator import ConvergenceError, FirstOrderAlpha
 
 RHOS = [0.0, 0.5, 0.6, 1.0]
-SIGMA = 5.670374419e-8
+from thermoflex_warp.constants import SIGMA  # noqa: E402
 
 
 def _run(alpha, C, residual, T0, t_end, n, tol=1e-13, max_iter=30, scale=1.0):

@@ -6,14 +6,13 @@ import scipy.sparse.linalg as spla
 from types import SimpleNamespace as NS
 
 from thermoflex_warp.fe.mesh import PlateMesh
-from thermoflex_warp.fe.plate import PlateFE
-from thermoflex_warp.structure.system import bfs_value
+from thermoflex_warp.fe.plate import PlateFE, bfs_value
 
 AL = NS(density=2700.0, youngs_modulus=70e9, poisson_ratio=0.3, expansion=2.0e-5, reference_temperature=293.0)
 
 
 def fe_of(L, W, nx, ny, h=0.002, mat=AL, device="cpu"):
-    return PlateFE(PlateMesh(L, W, nx, ny), NS(thickness=h), mat, device)
+    return PlateFE(PlateMesh(L, W, nx, ny), NS(thickness=h, root_inplane="sliding"), mat, device)
 
 
 def test_single_element_checks(device):

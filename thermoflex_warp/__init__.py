@@ -14,7 +14,7 @@ _EXPORTS = {
     "Case": "config.case", "CaseError": "errors", "ConvergenceError": "errors",
     "load_case": "config.case", "list_cases": "config.case",
     "Simulation": "simulation", "Results": "io.results", "load_results": "io.results",
-    "modes": "analysis.modes", "stability": "analysis.stability", "sweep": "sweep",
+    "modes": "analysis.modes", "stability": "analysis.stability", "sweep": "sweeps",
     "Model": "model", "build_model": "model", "State": "state",
 }
 

@@ -96,7 +96,8 @@ def _compare(fe, th, sk):
     The bilinear ones agree to round-off; scikit-fem's ElementQuadBFS is an ElementGlobal (its
     basis from a monomial Vandermonde in physical coordinates), whose conditioning worsens as
     elements shrink away from the origin: its BFS bending and mass drift from the analytic
-    Hermite values here by ~1e-10 and ~5e-8 at 32 x 16, ~3e-9 and ~3e-6 at 64 x 32."""
+    Hermite values as the mesh is refined (figures per mesh: docs/performance-log.md, 'Numerics
+    behind the figures')."""
     _, _, mats, perm, (bb, b1, bv) = sk
     K, Ms, C = fe.K.tocsr(), fe.Ms.tocsr(), th.K.tocsr()
     Pb = np.zeros(bb.N, dtype=int)
@@ -112,7 +113,8 @@ def _compare(fe, th, sk):
 
 def _case(nx, ny, modes, linear_solver):
     from .config.case import load_case
-    return load_case("leo-solar-array").override({"plate.0.mesh": [nx, ny], "structure.modes": modes,
+    from .constants import DEFAULT_CASE
+    return load_case(DEFAULT_CASE).override({"plate.0.mesh": [nx, ny], "structure.modes": modes,
                                                   "attitude.angular_velocity": [0.0, 0.02, 0.01],
                                                   "solver.linear_solver": linear_solver})
 
@@ -260,7 +262,8 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
     mat = NS(density=2700.0, youngs_modulus=68.9e9, poisson_ratio=0.33, expansion=23.6e-6, conductivity=167.0,
              conductivity_z=167.0, specific_heat=896.0, reference_temperature=293.15)
     plate = NS(thickness=0.002, top_absorptivity=0.92, bottom_absorptivity=0.3, top_emissivity=0.85,
-               bottom_emissivity=0.8, electrical_efficiency=0.28, cell_face="top", root_conductance=0.0)
+               bottom_emissivity=0.8, electrical_efficiency=0.28, cell_face="top", root_conductance=0.0,
+               root_inplane="sliding")
     env = NS(fluxes=("solar", "albedo", "earth_ir"), solar_flux=1361.0, albedo=0.3, earth_ir=237.0)
     envi = NS(sun=np.array([0.6, 0.0, 0.8]), r_hat=np.array([0.0, 0.0, 1.0]), f_sun=1.0, albedo_factor=0.8, H=1.078)
     copy = _copy_gbps(device)
@@ -305,7 +308,7 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
             rows.append(row)
             if output is not None:
                 from pathlib import Path
-                from .io.results import atomic_write_bytes
+                from .io.atomic import atomic_write_bytes
                 atomic_write_bytes(Path(output), main_json(rows).encode())
     return rows
 

@@ -4,6 +4,8 @@ import sys
 import warnings
 from pathlib import Path
 
+from .constants import COUPLING_MODELS, DEFAULT_CASE
+
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 
@@ -14,16 +16,20 @@ def _add_case_overrides(p):
                         "VALUE is parsed as TOML")
 
 
+def _add_case_argument(p):
+    p.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+
+
 def build_parser():
     ap = argparse.ArgumentParser(prog="thermoflex", description=(
         "Rigid-flexible-thermal coupled dynamics of a satellite with flexible solar-array plates in LEO."))
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
     run = sub.add_parser("run", help="run a case (bundled name or TOML path; default: the default bundled case)")
-    run.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+    _add_case_argument(run)
     run.add_argument("--output", "-o", default=None, metavar="DIR",
                      help="output directory (default thermoflex-out/<case name>)")
     run.add_argument("--device", default=None, help="Warp device: cpu | cuda:0 (default: solver.device of the case)")
-    run.add_argument("--coupling", choices=["full", "rigid-thermal", "uncoupled"], default=None,
+    run.add_argument("--coupling", choices=COUPLING_MODELS, default=None,
                      help="coupling model (default: coupling.model of the case)")
     run.add_argument("--t-end", type=float, default=None, metavar="S", help="end time [s] (default solver.t_end)")
     _add_case_overrides(run)
@@ -34,13 +40,13 @@ def build_parser():
     run.add_argument("--resume", default=None, metavar="DIR",
                      help="continue the run in DIR from its last checkpoint (the case is read back from DIR)")
     md = sub.add_parser("modes", help="natural frequencies [Hz]: each plate clamped, and the free-floating satellite")
-    md.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+    _add_case_argument(md)
     md.add_argument("--count", type=int, default=6, help="frequencies per list (default 6)")
     md.add_argument("--json", action="store_true", help="print one JSON object")
     md.add_argument("--device", default=None, help="Warp device for the element kernels")
     _add_case_overrides(md)
     sb = sub.add_parser("stability", help="linearised thermal-flutter analysis about the steady sunlit state")
-    sb.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+    _add_case_argument(sb)
     sb.add_argument("--json", action="store_true", help="print one JSON object")
     sb.add_argument("--device", default=None, help="Warp device for the kernels")
     _add_case_overrides(sb)
@@ -58,7 +64,7 @@ def build_parser():
     g2.add_argument("--thermal-only", action="store_true")
     g2.add_argument("--mechanical-only", action="store_true")
     ck = sub.add_parser("check", help="validate a case (and its structural step) without running it")
-    ck.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
+    _add_case_argument(ck)
     _add_case_overrides(ck)
     bn = sub.add_parser("bench", help="the performance table: assembly (vs scikit-fem), heating kernel, coupled step")
     bn.add_argument("--device", default="cpu")
@@ -81,7 +87,6 @@ def build_parser():
 
 def _load(case_arg, sets):
     from .config.case import load_case, parse_set
-    from .constants import DEFAULT_CASE
     case = load_case(case_arg or DEFAULT_CASE)
     if sets:
         case = case.override(dict(parse_set(s) for s in sets))
@@ -130,12 +135,18 @@ def _run_and_save(sim, case, out, args):
         return EXIT_DIVERGED
     res.save(out)
     pk = res.peaks()
-    print(f"{case.name} ({res.meta['run_kind']}): {res.meta['steps']} steps to t = {res.meta['t_end_s']:.1f} s on {res.meta['device']} "
+    print(f"{case.name} ({_run_label(res.meta)}): {res.meta['steps']} steps to t = {res.meta['t_end_s']:.1f} s on {res.meta['device']} "
           f"in {res.meta['wall_time_s']:.1f} s (Newton iterations: {res.meta['newton_iterations_total']})")
     for k, v in pk.items():
         print(f"  {k}: {v:.6g}")
     print(f"  wrote {out / 'results.npz'}, {out / 'summary.json'}, {out / 'summary.png'}")
     return 0
+
+
+def _run_label(meta):
+    """The run kind and, where the heating takes part, the coupling model the run used."""
+    kind = meta["run_kind"]
+    return kind if kind == "mechanical-only" else f"{kind}, coupling model {meta.get('coupling')}"
 
 
 def cmd_modes(args):
@@ -175,7 +186,7 @@ def cmd_stability(args):
 
 def cmd_sweep(args):
     from .config.case import CaseError, parse_param
-    from .sweep import sweep
+    from .sweeps import sweep
     if not args.param:
         raise CaseError("--param", None, "at least one --param KEY=V1,V2,...")
     if args.workers is not None and args.workers < 1:
@@ -184,7 +195,7 @@ def cmd_sweep(args):
         raise CaseError("--gpus", args.gpus, ">= 0")
     case = _load(args.case, args.sets)
     params = dict(parse_param(p) for p in args.param)
-    from .sweep import expand
+    from .sweeps import expand
     for point in expand(params):          # refuse a bad point before any worker starts
         case.override(point)
     kind = "thermal-only" if args.thermal_only else ("mechanical-only" if args.mechanical_only else "coupled")
@@ -234,7 +245,6 @@ def cmd_bench(args):
 
 def cmd_cases(args):
     from .config.case import list_cases
-    from .constants import DEFAULT_CASE
     for name, desc in list_cases():
         mark = " (default)" if name == DEFAULT_CASE else ""
         print(f"{name}{mark}: {desc}")

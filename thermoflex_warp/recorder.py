@@ -5,8 +5,8 @@ from functools import cached_property
 
 import numpy as np
 
-from .environment.attitude import matrix_to_quat, rotation_angle_deg
 from .io.results import ARRAYS
+from .rotations import matrix_to_quat, rotation_angle_deg
 
 
 class RecordPoint:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io.results import atomic_savez  # (moves to io.atomic)
+from .io.atomic import atomic_savez
 
 #: the arrays of a State, in file order
 ARRAY_FIELDS = ("T", "V", "R", "Rd", "Rdd", "A", "w", "wd", "q", "qd", "qdd")

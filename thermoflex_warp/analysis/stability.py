@@ -25,10 +25,11 @@ import numpy as np
 import warp as wp
 
 from ..config.case import CaseError, load_case
-from ..environment.attitude import matrix_to_quat, resolve_attitude
+from ..environment.attitude import resolve_attitude
 from ..environment.orbit import Orbit
 from ..fe import linalg
 from ..model import build_model
+from ..rotations import matrix_to_quat
 
 
 class StabilityModel:

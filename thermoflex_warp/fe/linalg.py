@@ -5,10 +5,9 @@ Newton matrix, membrane stiffness, the clamped stiffness) or positive real (the 
 Newton block ``c_m M + c_d (D + G) + c_k (K + Kg)``: its symmetric part is positive definite,
 the Coriolis part G skew), so an LU without pivoting exists and is stable.  SuperLU's
 symmetric mode (minimum-degree ordering of A^T + A, diagonal pivots) then gives far less fill
-than its default (COLAMD with partial pivoting): on the 100 x 50 plate's clamped tangent
-(3.1e4 dofs) 5.9e6 instead of 1.26e7 factor entries, factorisation 0.39 s instead of 1.29 s
-and a solve 2.5 times faster (docs/performance.md).  Partial pivoting with the minimum-degree
-ordering is the worst of both (250 s there), so it is never used.  Should a matrix not
+than its default (COLAMD with partial pivoting), and a faster factorisation and solve; partial
+pivoting with the minimum-degree ordering is the slowest of all, so it is never used (figures:
+docs/performance-log.md, 'Numerics behind the figures').  Should a matrix not
 factor this way (a zero pivot, or a test solve whose backward error exceeds 1e-8), SciPy's
 default is used instead.
 """
@@ -77,3 +76,27 @@ def factorize_split(A, groups):
 def solve_split(A, b, groups):
     """x = A^-1 b by :func:`factorize_split`."""
     return factorize_split(A, groups).solve(b)
+
+
+def lowest_eigenpairs(K, M, k, shift=0.0, vectors=True, dense=False):
+    """The k lowest eigenvalues (ascending) of K v = lam M v (K, M symmetric, M positive definite),
+    and with ``vectors`` their M-orthonormal eigenvectors (columns): ``(lam, V)``, else ``lam``.
+
+    ``dense``: LAPACK's generalised symmetric solver on the dense matrices (small problems);
+    otherwise shift-invert Lanczos (ARPACK) about ``shift``, the operator (K - shift M)^-1 from
+    :func:`factorize` (K itself when shift is 0: K positive definite)."""
+    if dense:
+        from scipy.linalg import eigh
+        if not vectors:
+            return np.sort(eigh(K.toarray(), M.toarray(), eigvals_only=True))[:k]
+        lam, vec = eigh(K.toarray(), M.toarray())
+        return lam[:k], vec[:, :k]
+    lu = factorize(K.tocsc() if shift == 0.0 else (K - shift * M).tocsc())
+    OPinv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
+    out = spla.eigsh(K.tocsc(), k=k, M=M.tocsc(), sigma=shift, which="LM", OPinv=OPinv,
+                     return_eigenvectors=vectors)
+    if not vectors:
+        return np.sort(out)
+    lam, vec = out
+    o = np.argsort(lam)
+    return lam[o], vec[:, o]

@@ -13,6 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 import warp as wp
 
+from . import linalg
 from .assembly import FixedPattern
 from ..kernels import plate as kp
 from .mesh import PlateMesh, gauss_square
@@ -63,7 +64,7 @@ class PlateFE:
         # lengthen, so that uniform heating is stress-free -- see docs/structure.md)
         fixed = np.zeros((m.n_nodes, 6), dtype=bool)
         fixed[m.root_nodes, :5] = True
-        self.root_inplane = getattr(plate, "root_inplane", "sliding")
+        self.root_inplane = plate.root_inplane
         if self.root_inplane == "clamped":
             fixed[m.root_nodes, 5] = True
         else:
@@ -148,19 +149,17 @@ class PlateFE:
         K, M = self.reduce(self.K).tocsc(), self.reduce(self.M).tocsc()
         k = min(count, K.shape[0] - 2)
         if K.shape[0] <= 400:
-            from scipy.linalg import eigh
-            lam, vec = eigh(K.toarray(), M.toarray())
-            lam, vec = lam[:k], vec[:, :k]
+            lam, vec = linalg.lowest_eigenpairs(K, M, k, dense=True)
         else:
             b, m = self.free_groups()
             if K[b][:, m].count_nonzero() or M[b][:, m].count_nonzero():
-                lam, vec = _lowest_modes(K, M, k)           # coupled (not reached for these elements)
+                lam, vec = linalg.lowest_eigenpairs(K, M, k)     # coupled (not reached for these elements)
             else:
-                lam_b, vec_b = _lowest_modes(K[b][:, b], M[b][:, b], min(k, b.size - 2))
+                lam_b, vec_b = linalg.lowest_eigenpairs(K[b][:, b], M[b][:, b], min(k, b.size - 2))
                 j = min(k, 6, m.size - 2)
-                lam_m, vec_m = _lowest_modes(K[m][:, m], M[m][:, m], j)
+                lam_m, vec_m = linalg.lowest_eigenpairs(K[m][:, m], M[m][:, m], j)
                 if j < min(k, m.size - 2) and (lam_m[-1] < lam_b[-1] or lam_b.size + j < k):   # more may count
-                    lam_m, vec_m = _lowest_modes(K[m][:, m], M[m][:, m], min(k, m.size - 2))
+                    lam_m, vec_m = linalg.lowest_eigenpairs(K[m][:, m], M[m][:, m], min(k, m.size - 2))
                 lam = np.concatenate([lam_b, lam_m])
                 vec = np.zeros((K.shape[0], lam.size))
                 vec[b, :lam_b.size] = vec_b
@@ -172,13 +171,23 @@ class PlateFE:
         return np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi), full
 
 
-def _lowest_modes(K, M, k):
-    """k lowest eigenpairs of K v = lam M v (SPD K, M) by shift-invert Lanczos about 0."""
-    import scipy.sparse.linalg as spla
-    from . import linalg
-    K = K.tocsc()
-    lu = linalg.factorize(K)
-    OPinv = spla.LinearOperator(K.shape, matvec=lu.solve, dtype=float)
-    lam, vec = spla.eigsh(K, k=k, M=M.tocsc(), sigma=0.0, which="LM", OPinv=OPinv)
-    o = np.argsort(lam)
-    return lam[o], vec[:, o]
+# ------------------------------------------------------------------ host-side BFS basis
+def hermite_np(s, a, i, d):
+    """Cubic Hermite function of node i (0: s = 0, 1: s = 1) at reference s in [0, 1], element
+    size a [m]: its value (d = 0) or its slope dof (d = 1, scaled by a); the host twin of
+    kernels/shape.hermite (the BFS bending basis is hermite(s) hermite(t))."""
+    if i == 0:
+        return 1 - 3 * s ** 2 + 2 * s ** 3 if d == 0 else a * (s - 2 * s ** 2 + s ** 3)
+    return 3 * s ** 2 - 2 * s ** 3 if d == 0 else a * (s ** 3 - s ** 2)
+
+
+def bfs_value(mesh, U, e, s, t):
+    """w [m] at reference point (s, t) of element e from the full nodal dof vector U (6 per node:
+    w, w_x, w_y, w_xy, u, v), by the Bogner-Fox-Schmit basis (the one host-side evaluation)."""
+    corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    w = 0.0
+    for k, node in enumerate(mesh.connectivity[e]):
+        ix, iy = corners[k]
+        for d in range(4):
+            w += hermite_np(s, mesh.a, ix, d % 2) * hermite_np(t, mesh.b, iy, d // 2) * U[6 * node + d]
+    return w

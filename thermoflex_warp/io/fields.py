@@ -9,7 +9,7 @@ cell data the absorbed fluxes [W/m^2] (element means of the quadrature values).
 """
 import numpy as np
 
-from ..environment.heating import FLUX_NAMES
+from ..constants import FACE_FLUX_NAMES
 
 
 def write_xdmf(results, path):
@@ -60,5 +60,5 @@ def _write_series(meshio, name, a, plates, points0, quads):
                 pdata.update(T0=T0, T1=T1, T_top=T0 + hh * T1, T_bottom=T0 - hh * T1)
             if f"element_flux_plate{plates[0]}" in a:
                 fl = np.vstack([a[f"element_flux_plate{i}"][k] for i in plates])
-                cdata = {f"flux_{name}": [fl[:, j]] for j, name in enumerate(FLUX_NAMES)}
+                cdata = {f"flux_{name}": [fl[:, j]] for j, name in enumerate(FACE_FLUX_NAMES)}
             w.write_data(float(t), point_data=pdata, cell_data=cdata)

@@ -2,11 +2,10 @@
 
 ``DIR/results.npz`` (arrays below), ``DIR/summary.json`` (case, versions, device, wall
 time, conventions, units, peaks), ``DIR/summary.png`` and ``DIR/case.toml``.  Files are
-written to a temporary name and renamed, so a crash leaves the previous file or the new
-one, never a torn file.
+written to a temporary name and renamed (io/atomic.py), so a crash leaves the previous file or
+the new one, never a torn file.
 """
 import json
-import os
 import platform
 from pathlib import Path
 
@@ -14,6 +13,9 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+
+# the atomic writes live in io/atomic.py; re-exported here for io/checkpoint.py and bench.py
+from .atomic import atomic_savez, atomic_write_bytes  # noqa: F401
 
 THERMAL = ("coupled", "thermal-only")          # run kinds with temperatures and fluxes
 MECHANICAL = ("coupled", "mechanical-only")     # run kinds with a flexible structure
@@ -125,23 +127,16 @@ CONVENTIONS = {
 }
 
 
-def atomic_write_bytes(path: Path, data: bytes):
-    """Write data to path through a temporary file and a rename (never a half-written file)."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def atomic_savez(path: Path, arrays: dict):
-    tmp = path.with_name(path.name + ".tmp.npz")
-    with open(tmp, "wb") as f:
-        np.savez(f, **arrays)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+#: summary peak -> (how, of which array), in the order of summary.json
+PEAKS = (
+    ("max_abs_tip_deflection_m", lambda x: np.max(np.abs(x)), "tip_deflection"),
+    ("max_temperature_K", np.max, "temperature_max"),
+    ("min_temperature_K", np.min, "temperature_min"),
+    ("max_tip_temperature_K", np.max, "tip_temperature_mean"),
+    ("min_tip_temperature_K", np.min, "tip_temperature_mean"),
+    ("max_abs_tip_temperature_difference_K", lambda x: np.max(np.abs(x)), "tip_temperature_difference"),
+    ("max_attitude_error_deg", np.max, "attitude_error_deg"),
+)
 
 
 def versions() -> dict:
@@ -159,11 +154,13 @@ def versions() -> dict:
     return out
 
 
-def _jsonable(x):
+def jsonable(x):
+    """x with numpy arrays and scalars made Python lists and numbers, tuples made lists and dict
+    keys made strings (the one JSON-safe converter of the package)."""
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, np.ndarray):
         return x.tolist()
     if isinstance(x, np.generic):
@@ -196,18 +193,9 @@ class Results:
         """Largest |tip deflection|, extreme temperatures, largest |temperature difference|, attitude error."""
         a = self.arrays
         out = {}
-        if "tip_deflection" in a and a["tip_deflection"].size:
-            out["max_abs_tip_deflection_m"] = float(np.max(np.abs(a["tip_deflection"])))
-        if "temperature_max" in a and a["temperature_max"].size:
-            out["max_temperature_K"] = float(np.max(a["temperature_max"]))
-            out["min_temperature_K"] = float(np.min(a["temperature_min"]))
-        if "tip_temperature_mean" in a and a["tip_temperature_mean"].size:
-            out["max_tip_temperature_K"] = float(np.max(a["tip_temperature_mean"]))
-            out["min_tip_temperature_K"] = float(np.min(a["tip_temperature_mean"]))
-        if "tip_temperature_difference" in a and a["tip_temperature_difference"].size:
-            out["max_abs_tip_temperature_difference_K"] = float(np.max(np.abs(a["tip_temperature_difference"])))
-        if "attitude_error_deg" in a and a["attitude_error_deg"].size:
-            out["max_attitude_error_deg"] = float(np.max(a["attitude_error_deg"]))
+        for name, peak, of in PEAKS:
+            if of in a and a[of].size:
+                out[name] = float(peak(a[of]))
         return out
 
     def summary(self) -> dict:
@@ -217,7 +205,7 @@ class Results:
         rows = {k: describe(k) for k in self.arrays}
         s["arrays"] = {k: {"unit": r.unit, "shape": r.shape, "meaning": r.meaning} if r is not None
                        else {"shape": str(v.shape)} for k, v in self.arrays.items() for r in [rows[k]]}
-        return _jsonable(s)
+        return jsonable(s)
 
     def save(self, directory, figure=True) -> Path:
         """Write results.npz, summary.json (and summary.png) into ``directory``; returns it."""

@@ -16,8 +16,8 @@ at the same instants); see docs/coupling.md for why this form was chosen.  With 
 """
 import numpy as np
 
-from ..environment.attitude import matrix_to_rotvec, rotvec_to_matrix
 from ..errors import ConvergenceError
+from ..rotations import matrix_to_rotvec, rotvec_to_matrix
 from ..state import State
 from .mechanical import mech_state, structural_stepper, with_mech
 from .thermal import ThermalStep

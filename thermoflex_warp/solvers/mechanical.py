@@ -4,9 +4,9 @@ Attitude modes (DESIGN.md section 2): ``free`` (no external torque), ``prescribe
 follows the profile; its centre is held at the origin), ``controlled`` (PD torque on the hub
 towards ``target``).
 """
-from ..environment.attitude import resolve_attitude
+from ..environment.attitude import pd_torque, resolve_attitude
 from ..state import State
-from .structural import MechState, StructuralStepper, pd_torque
+from .structural import MechState, StructuralStepper
 
 
 def structural_stepper(model, f_ext=None, kg_thermal=None) -> StructuralStepper:

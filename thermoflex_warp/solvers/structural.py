@@ -19,11 +19,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import ConvergenceError
 from ..fe import linalg
-from ..environment.attitude import matrix_to_rotvec, rotvec_to_matrix
-from ..structure.bodies import skew
-from .integrator import ConvergenceError, same_step
+from ..rotations import matrix_to_rotvec, rotvec_to_matrix, skew
 from ..timing import timed
+from .integrator import same_step
 
 
 @dataclass(frozen=True)
@@ -317,11 +317,3 @@ class StructuralStepper:
             return np.concatenate([xr, xf])
         return solve
 
-
-def pd_torque(target, kp, kd):
-    """tau = -kp log(A_t^T A) - kd (w - R_err^T w_t) for a target t -> (A_t, w_t)."""
-    def torque(t, A, w):
-        At, wt = target(t)
-        Rerr = At.T @ A
-        return -kp * matrix_to_rotvec(Rerr) - kd * (w - Rerr.T @ wt)
-    return torque

@@ -25,8 +25,8 @@ import warp.optim.linear as wpl
 import warp.sparse as wps
 
 from ..kernels import vector as kv
-from .integrator import non_finite_residual
 from ..timing import timed
+from .integrator import non_finite_residual
 
 
 class KrylovLinear:
