@@ -361,6 +361,44 @@ def test_no_import_cycle():
         + describe_cycles(components, graph))
 
 
+#: the layers of docs/architecture.md, lowest first: a module may import its own layer and the
+#: layers below (same-layer cycles are the cycle test's).  The longest matching prefix decides.
+LAYERS = {
+    TOP: 0, f"{TOP}.errors": 0, f"{TOP}.constants": 0, f"{TOP}.rotations": 0, f"{TOP}.timing": 0,
+    f"{TOP}.warp_setup": 0, f"{TOP}.kernels": 0,
+    f"{TOP}.config": 1,
+    f"{TOP}.io": 2, f"{TOP}.state": 2,
+    f"{TOP}.environment": 3, f"{TOP}.fe": 3,
+    f"{TOP}.structure": 4,
+    f"{TOP}.solvers": 5,
+    f"{TOP}.model": 6,
+    f"{TOP}.recorder": 7, f"{TOP}.simulation": 7,
+    f"{TOP}.analysis": 8,
+    f"{TOP}.sweeps": 9, f"{TOP}.bench": 9,
+    f"{TOP}.cli": 10, f"{TOP}.__main__": 11,
+}
+
+
+def layer_of(name):
+    best = max((p for p in LAYERS if name == p or name.startswith(p + ".")), key=len, default=None)
+    return None if best is None else LAYERS[best]
+
+
+def test_imports_go_one_way():
+    """Issue 13, docs/architecture.md: every module belongs to a layer (errors/constants ->
+    config -> io/state -> environment, fe -> structure -> solvers -> model -> simulation ->
+    analysis -> sweeps, bench -> cli) and imports only its own layer and those below it,
+    function-level imports included; a new module must be given a layer here."""
+    modules, graph = import_graph()
+    unplaced = sorted(m for m in modules if layer_of(m) is None)
+    assert not unplaced, f"modules in no layer of LAYERS: {unplaced}"
+    upward = [f"  {a} (layer {layer_of(a)}) -> {b} (layer {layer_of(b)}): "
+              + ", ".join(f"{e.path.name}:{e.line}" for e in edges)
+              for a, outs in sorted(graph.items()) for b, edges in sorted(outs.items())
+              if layer_of(b) > layer_of(a)]
+    assert not upward, "imports against the layers:\n" + "\n".join(upward)
+
+
 def _module_files():
     modules = discover(ROOTS)
     assert modules, f"no module found under {ROOTS}"
