@@ -1,6 +1,6 @@
 """Vector kernels of the device-resident thermal Newton step (one dof or one nonzero per thread).
 
-All float64; used by ``thermoflex_warp/thermal_krylov.py`` on "cpu" and "cuda:0" alike.
+All float64; used by ``thermoflex_warp/solvers/thermal_krylov.py`` on "cpu" and "cuda:0" alike.
 """
 import warp as wp
 

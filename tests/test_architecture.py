@@ -345,8 +345,9 @@ def describe_cycles(components, graph):
 
 
 def test_no_import_cycle():
-    """Issue 13: imports go one way (errors/constants -> config -> environment, fe ->
-    structure, thermal -> solvers -> model -> simulation -> io, analysis, sweep -> cli), so
+    """Issue 13: imports go one way (errors/constants -> config -> io, state -> environment,
+    fe -> structure -> solvers -> model -> recorder, simulation -> analysis -> sweeps, bench ->
+    cli: :data:`LAYERS`), so
     there is no import cycle in the package, *counting imports inside functions* (a
     function-level import hides a cycle from the interpreter, not from the design:
     checkpoint <-> simulation was one).  Every import statement of every module is an edge;

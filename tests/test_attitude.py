@@ -29,7 +29,7 @@ from thermoflex_warp.rotations import (matrix_to_quat, matrix_to_rotvec, quat_to
 from thermoflex_warp.environment.orbit import Orbit
 
 EPS = np.finfo(float).eps
-RTOL_RIGID = 1e-11          # RigidAttitude's DOP853 rtol (attitude.py)
+RTOL_RIGID = 1e-11          # RigidAttitude's DOP853 rtol (environment/attitude.py)
 
 
 @pytest.fixture(scope="module")

@@ -63,7 +63,7 @@ def test_krylov_step_equals_direct_step(device, dt):
 
 def test_newton_from_the_previous_pass_takes_one_iteration(device):
     """A later staggered pass starts the thermal Newton from the previous pass's V_{n+1}
-    (coupled.py). From a converged V_{n+1} of the same step, Newton's first correction is below
+    (solvers/coupled.py). From a converged V_{n+1} of the same step, Newton's first correction is below
     the tolerance: one iteration, and the same step to the bound above (10 tol ref), for the
     direct and the Krylov step alike; from V_n (no guess) the same step takes more."""
     sim = _thermal_sim(device)

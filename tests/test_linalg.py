@@ -1,4 +1,4 @@
-"""linalg.py: SuperLU in symmetric mode and the split solve give the solution of A x = b.
+"""fe/linalg.py: SuperLU in symmetric mode and the split solve give the solution of A x = b.
 
 Reference: SciPy's default spsolve.  Both are backward stable on these SPD / positive-real
 matrices, so they agree to the conditioning times round-off: 1e-10 relative here (cond ~1e4)."""

@@ -47,8 +47,8 @@ def _random_temperatures(mesh, seed=1):
 
 
 def test_precomputed_thermal_prestress_equals_the_projected_one(device):
-    """prestress.py: Kg_r(T) = H^T (T0 - T_ref) (adjoint form, one membrane solve per mode pair) equals
-    Phi^T Kg(N(T)) Phi with N from a membrane solve of this T (structure.py), for T on the host and on
+    """structure/prestress.py: Kg_r(T) = H^T (T0 - T_ref) (adjoint form, one membrane solve per mode pair) equals
+    Phi^T Kg(N(T)) Phi with N from a membrane solve of this T (structure/system.py), for T on the host and on
     the device.  Both are exact for the discretisation, so they agree to the round-off of the membrane
     solves: 1e-9 of the largest entry (condition number of K_mm ~ 1e4 here times 1e-16, with margin)."""
     import warp as wp

@@ -72,7 +72,7 @@ def test_torque_free_satellite_conserves_momenta_to_second_order():
 
 
 def test_bordered_mass_solve_equals_the_assembled_solve():
-    """dynamics.BorderedMass.solve: block elimination of the 6-row rigid border with a factor of the
+    """solvers.structural.BorderedMass.solve: block elimination of the 6-row rigid border with a factor of the
     constant M_ff (Schur complement Mrr - Mrf M_ff^-1 Mrf^T) solves the same system as SuperLU on
     the assembled bordered matrix, for a spinning, deflected state; both are backward stable on this
     SPD matrix (cond ~5e10 from the slope-dof scaling), so they agree to ~cond(M) eps relative

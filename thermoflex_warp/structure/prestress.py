@@ -1,11 +1,11 @@
 """Thermal prestress of the reduced structure as one precomputed linear operator.
 
 In the reduced model the thermal geometric stiffness is ``Kg_r(T) = Phi^T Kg(N(T)) Phi`` with
-N the membrane resultants of the plate's thermal state (structure.py): N = A eps(u) - N_T (1, 1, 0),
+N the membrane resultants of the plate's thermal state (system.py): N = A eps(u) - N_T (1, 1, 0),
 K_mm u = f_m(N_T), N_T = c (T0 - T_ref), c = E alpha h / (1 - nu).  Everything is linear in the
 nodal mean temperatures T0, so each entry is ``Kg_r[m, n] = sum_nodes H[node, mn] (T0 - T_ref)``.
 
-The resultants are evaluated at each element's centre and held constant over it (structure.py,
+The resultants are evaluated at each element's centre and held constant over it (system.py,
 kernels/plate.py): N_e = A eps_c(u) - Nbar_T,e (1, 1, 0), Nbar_T,e the element mean of N_T.  With
 S_e,mn = sum_points w (G^m_x G^n_x, G^m_y G^n_y, G^m_x G^n_y + G^m_y G^n_x) over the element's
 points (G^m the slope field of mode m, w the point weight), ``Kg_r[m, n] = sum_e N_e . S_e,mn``,

@@ -10,7 +10,7 @@ free dofs.  With u_bar the hub-axes position of a plate point, the equations are
     Sb^T A^T R'' + M_wf^T w' + M_ff q''                  = f_T - f_cf(w, q) - f_cor(w, q') - D q' - (K + Kg) q
 
 with S = int rho u_bar (first moment), Sb = int rho N_bar, I the inertia about the hub
-origin and M_wf = int rho skew(u_bar) N_bar, all functions of q (flexbody.py), and the
+origin and M_wf = int rho skew(u_bar) N_bar, all functions of q (bodies.py), and the
 geometric stiffness Kg of section 'Geometric stiffening' below.  See docs/structure.md.
 
 Geometric stiffening (first-order approximation coupling, Liu & Hong 2004): the bending
