@@ -575,3 +575,20 @@ def test_size_and_class_checks_can_fail(tmp_path):
     modules = discover(_toy(tmp_path, files))
     assert oversize_modules(modules, tmp_path) == {Path("toy/big.py"): MAX_LINES + 1}
     assert duplicate_classes(modules) == {"Sim": [("toy.errors", 2), ("toy.sim", 5)]}
+
+
+def test_readme_layout_matches_the_tree():
+    """Issue 13: README's layout section lists every top-level module and subpackage of the
+    package, and every module it names (`name.py`) exists in the tree."""
+    text = (REPO / "README.md").read_text()
+    section = text[text.index("## Layout"):]
+    section = section[:section.index("\n## ", 4)] if "\n## " in section[4:] else section
+    pkg = REPO / TOP
+    top = [p.name for p in pkg.glob("*.py") if p.name not in ("__init__.py", "__main__.py")]
+    subs = [p.name + "/" for p in pkg.iterdir() if p.is_dir() and (p / "__init__.py").exists()]
+    missing = [name for name in top + subs if f"`{name}`" not in section and f"`{name[:-1]}`" not in section
+               and name not in section]
+    assert not missing, f"README's layout does not mention {missing}"
+    named = set(re.findall(r"`([\w]+\.py)`", section))
+    present = {p.name for p in pkg.rglob("*.py")} | {p.name for p in (REPO / "kernels").glob("*.py")}
+    assert named and not (named - present), f"README's layout names modules that do not exist: {named - present}"
