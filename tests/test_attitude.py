@@ -48,7 +48,7 @@ def _random_quats(n, seed=0):
 
 def _rigid_steps(ra):
     """Accepted DOP853 steps over all segments integrated so far."""
-    return sum(len(seg[2].ts) - 1 for seg in ra._segments)
+    return ra.steps
 
 
 # --------------------------------------------------------------------------------------
@@ -498,7 +498,7 @@ def test_free_mode_nominal_is_rigid_and_stays_nadir(base_case):
         assert np.array_equal(An, Ar) and np.array_equal(wn, wr)
         A2, w2 = ref.state(t)
         assert np.allclose(An, A2, rtol=0, atol=1e-12) and np.allclose(wn, w2, rtol=0, atol=1e-15)
-    tol = _rigid_steps(m._rigid) * RTOL_RIGID
+    tol = _rigid_steps(m.rigid_motion) * RTOL_RIGID
     for t in times:
         A, w = m.rigid(t)
         assert np.allclose(A, m.orbit.nadir_attitude(t), rtol=0, atol=max(tol, 1e-12))
@@ -541,7 +541,7 @@ def test_controlled_pitch_offset_is_critically_damped(base_case):
         At, wt = m.nominal(t)
         assert np.allclose(At, orbit.nadir_attitude(t), atol=1e-15)
         errs.append(np.radians(rotation_angle_deg(At, A)))
-    tol = _rigid_steps(m._rigid) * RTOL_RIGID
+    tol = _rigid_steps(m.rigid_motion) * RTOL_RIGID
     assert np.allclose(errs, phi0 * (1 + wn * times) * np.exp(-wn * times), rtol=0, atol=tol)
 
 

@@ -28,10 +28,10 @@ class _Thermal:
         self.T, self.V = s.T, s.V
         self.thermal = self.model.thermal
         self.integrator = self.model.thermal_scheme
-        self._scale = self.thermal.scale()
+        self.scale = self.thermal.scale()
         self.device = self.model.device
 
-    def _fluxes_factory(self):
+    def fluxes(self):
         return self.model.flux_function()
 
     def krylov(self):
@@ -47,15 +47,15 @@ def test_krylov_step_equals_direct_step(device, dt):
     """Two steps (one over the eclipse exit's rising flux) from the same state, krylov vs SuperLU."""
     sim = _thermal_sim(device)
     kr = sim.krylov()
-    fl = sim._fluxes_factory()
+    fl = sim.fluxes()
     res = lambda T, t: sim.thermal.residual_tangent(T, fl(t))
     T, V, t = sim.T, sim.V, 25.0
     Td, Vd, Tk, Vk = T, V, T, V
     for k in range(2):
-        Td, Vd, itd = sim.integrator.step(Td, Vd, t + k * dt, dt, sim.thermal.C, res, sim._scale, tol=TOL)
+        Td, Vd, itd = sim.integrator.step(Td, Vd, t + k * dt, dt, sim.thermal.C, res, sim.scale, tol=TOL)
         Tk, Vk, itk = kr(Tk, Vk, t + k * dt, dt, fl, tol=TOL)
-        ref = np.max(np.abs(sim._scale * Td))
-        assert np.max(np.abs(sim._scale * (Td - Tk))) <= 10 * TOL * ref
+        ref = np.max(np.abs(sim.scale * Td))
+        assert np.max(np.abs(sim.scale * (Td - Tk))) <= 10 * TOL * ref
         assert abs(itd - itk) <= 1
         assert kr.last_cg_iterations > 0
     assert np.max(np.abs(Tk - T)) > 1e3 * TOL * ref          # the steps did move the temperatures
@@ -68,19 +68,19 @@ def test_newton_from_the_previous_pass_takes_one_iteration(device):
     direct and the Krylov step alike; from V_n (no guess) the same step takes more."""
     sim = _thermal_sim(device)
     kr = sim.krylov()
-    fl = sim._fluxes_factory()
+    fl = sim.fluxes()
     res = lambda T, t: sim.thermal.residual_tangent(T, fl(t))
     T, V, t, dt = sim.T, sim.V, 25.0, 10.0
-    Td, Vd, itd = sim.integrator.step(T, V, t, dt, sim.thermal.C, res, sim._scale, tol=TOL)
-    Td2, _, itd2 = sim.integrator.step(T, V, t, dt, sim.thermal.C, res, sim._scale, tol=TOL, V_guess=Vd)
+    Td, Vd, itd = sim.integrator.step(T, V, t, dt, sim.thermal.C, res, sim.scale, tol=TOL)
+    Td2, _, itd2 = sim.integrator.step(T, V, t, dt, sim.thermal.C, res, sim.scale, tol=TOL, V_guess=Vd)
     Tk, Vk, itk = kr(T, V, t, dt, fl, tol=TOL)
     Tk2, _, itk2 = kr(T, V, t, dt, fl, tol=TOL, V_guess=Vk)        # found on the device (identity)
     Tk3, _, itk3 = kr(T, V, t, dt, fl, tol=TOL, V_guess=np.array(Vd))  # uploaded from the host
-    ref = np.max(np.abs(sim._scale * Td))
+    ref = np.max(np.abs(sim.scale * Td))
     assert itd > 1 and itk > 1
     assert itd2 == 1 and itk2 == 1 and itk3 == 1
     for other in (Td2, Tk, Tk2, Tk3):
-        assert np.max(np.abs(sim._scale * (Td - other))) <= 10 * TOL * ref
+        assert np.max(np.abs(sim.scale * (Td - other))) <= 10 * TOL * ref
 
 
 def test_krylov_newton_matrix_is_spd_and_cg_solves_it(device):
@@ -89,7 +89,7 @@ def test_krylov_newton_matrix_is_spd_and_cg_solves_it(device):
     d00 d11 - d01^2 = 64 (h/2)^2 e_t e_b sigma^2 T_t^3 T_b^3 >= 0)."""
     sim = _thermal_sim(device, mesh=(6, 3))
     th = sim.thermal
-    fl = sim._fluxes_factory()
+    fl = sim.fluxes()
     T = th.initial(280.0)
     T[1::2] = 200.0                       # a strong gradient: T_top, T_bottom = 280 +/- 0.2 K
     _, J = th.residual_tangent(T, fl(30.0))
@@ -118,17 +118,17 @@ def test_modified_newton_keeps_the_factor_and_the_solution(device):
     step equals plain Newton's to the tolerance (bound as above), while one factorisation serves
     many steps of the same dt (the radiation tangent is ~1e-4 of the Newton matrix at dt = 0.05 s)."""
     sim = _thermal_sim(device)
-    fl = sim._fluxes_factory()
+    fl = sim.fluxes()
     res = lambda T, t: sim.thermal.residual_tangent(T, fl(t))
     cache = {}
     Tp, Vp, Tm, Vm = sim.T, sim.V, sim.T, sim.V
     grid = 25.0 + 0.05 * np.arange(7)            # through the penumbra: the fluxes change each step
     for k in range(6):
         t, dt = grid[k], grid[k + 1] - grid[k]   # step sizes that differ in their last bits, as in a run
-        Tp, Vp, _ = sim.integrator.step(Tp, Vp, t, dt, sim.thermal.C, res, sim._scale, tol=TOL)
-        Tm, Vm, _ = sim.integrator.step(Tm, Vm, t, dt, sim.thermal.C, res, sim._scale, tol=TOL, cache=cache)
-        ref = np.max(np.abs(sim._scale * Tp))
-        assert np.max(np.abs(sim._scale * (Tp - Tm))) <= 10 * TOL * ref
+        Tp, Vp, _ = sim.integrator.step(Tp, Vp, t, dt, sim.thermal.C, res, sim.scale, tol=TOL)
+        Tm, Vm, _ = sim.integrator.step(Tm, Vm, t, dt, sim.thermal.C, res, sim.scale, tol=TOL, cache=cache)
+        ref = np.max(np.abs(sim.scale * Tp))
+        assert np.max(np.abs(sim.scale * (Tp - Tm))) <= 10 * TOL * ref
     assert cache["factorizations"] == 1
 
 
@@ -156,15 +156,15 @@ def test_modified_newton_retries_with_a_fresh_factor():
     dropped and the step retried with a fresh factor: the result is plain Newton's."""
     from thermoflex_warp.fe import linalg
     sim = _thermal_sim("cpu")
-    fl = sim._fluxes_factory()
+    fl = sim.fluxes()
     res = lambda T, t: sim.thermal.residual_tangent(T, fl(t))
     cache = {"dt": 0.05, "lu": linalg.factorize(1e3 * sim.thermal.C)}
-    Tp, _, itp = sim.integrator.step(sim.T, sim.V, 25.0, 0.05, sim.thermal.C, res, sim._scale, tol=TOL)
+    Tp, _, itp = sim.integrator.step(sim.T, sim.V, 25.0, 0.05, sim.thermal.C, res, sim.scale, tol=TOL)
     # max_iter = plain Newton's count: the stale factor cannot make it, only the retry can
-    Tm, _, itm = sim.integrator.step(sim.T, sim.V, 25.0, 0.05, sim.thermal.C, res, sim._scale, tol=TOL,
+    Tm, _, itm = sim.integrator.step(sim.T, sim.V, 25.0, 0.05, sim.thermal.C, res, sim.scale, tol=TOL,
                                      max_iter=itp, cache=cache)
     assert itm == itp
-    assert np.max(np.abs(sim._scale * (Tp - Tm))) <= 10 * TOL * np.max(np.abs(sim._scale * Tp))
+    assert np.max(np.abs(sim.scale * (Tp - Tm))) <= 10 * TOL * np.max(np.abs(sim.scale * Tp))
     assert cache["factorizations"] == 1
 
 
@@ -173,11 +173,11 @@ def test_krylov_results_are_read_only():
     copies it returns are read-only: an in-place edit fails loudly instead of being ignored."""
     sim = _thermal_sim("cpu")
     kr = sim.krylov()
-    T1, V1, _ = kr(sim.T, sim.V, 25.0, 0.05, sim._fluxes_factory(), tol=TOL)
+    T1, V1, _ = kr(sim.T, sim.V, 25.0, 0.05, sim.fluxes(), tol=TOL)
     with pytest.raises(ValueError):
         T1[0] += 1.0
-    T2, _, _ = kr(T1 + 1.0, V1, 25.05, 0.05, sim._fluxes_factory(), tol=TOL)   # a new array is uploaded
-    T3, _, _ = kr(T1, V1, 25.05, 0.05, sim._fluxes_factory(), tol=TOL)
+    T2, _, _ = kr(T1 + 1.0, V1, 25.05, 0.05, sim.fluxes(), tol=TOL)   # a new array is uploaded
+    T3, _, _ = kr(T1, V1, 25.05, 0.05, sim.fluxes(), tol=TOL)
     assert np.max(np.abs((T2 - T3)[0::2])) > 0.5
 
 

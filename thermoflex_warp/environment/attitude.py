@@ -133,6 +133,11 @@ class RigidAttitude:
             self._ends.append(t1)
             self._t_end, self._y_end = t1, sol.y[:, -1]
 
+    @property
+    def steps(self) -> int:
+        """Accepted DOP853 steps over all segments integrated so far."""
+        return sum(len(seg[2].ts) - 1 for seg in self._segments)
+
     def state(self, t):
         """(A, omega) at time t [s]."""
         self.extend(t)
@@ -155,13 +160,14 @@ class AttitudeModel:
             self.omega0 = orbit.orbital_rate_body()
         else:
             self.omega0 = np.asarray(att.angular_velocity, dtype=float)
-        self._rigid = None
+        #: the rigid satellite's integrated motion (None for a prescribed attitude)
+        self.rigid_motion = None
         if self.mode == "free":
-            self._rigid = RigidAttitude(self.inertia, self.A0, self.omega0)
+            self.rigid_motion = RigidAttitude(self.inertia, self.A0, self.omega0)
         elif self.mode == "controlled":
             _, self._target = resolve_attitude(att.target, orbit)
             torque = pd_torque(self._target, float(att.kp), float(att.kd))
-            self._rigid = RigidAttitude(self.inertia, self.A0, self.omega0, torque)
+            self.rigid_motion = RigidAttitude(self.inertia, self.A0, self.omega0, torque)
 
     def prescribed(self, t):
         """(A, omega, omega_dot) of the prescribed profile at t."""
@@ -187,7 +193,7 @@ class AttitudeModel:
         if self.mode == "prescribed":
             A, w, _ = self.prescribed(t)
             return A, w
-        return self._rigid.state(t)
+        return self.rigid_motion.state(t)
 
     def angular_momentum(self, A, omega):
         """Rigid-plate total angular momentum about the system centre of mass, inertial axes [N m s]."""
