@@ -168,21 +168,17 @@ class Model:
                     self, f_ext=None if f_T is None else (lambda t, s, f=f_T: f),
                     kg_thermal=None if f_T is None else (lambda t, s, K=Kg_T: K))
                 ms = stepper.initial_state(self.attitude.A0, self.attitude.omega0, q0)
-            if self.thermal is None:
-                return State(t=0.0, step=0, R=ms.R, Rd=ms.Rd, Rdd=ms.Rdd, A=ms.A, w=ms.w, wd=ms.wd,
-                             q=ms.q, qd=ms.qd, qdd=ms.qdd)
-            if ms is None:
+            if ms is None:                   # the rigid satellite of a thermal-only run
                 A, w = self.attitude.rigid(0.0)
-                fluxes = self.fluxes(0.0, A)
+                mech, fluxes = {"A": A, "w": w}, self.fluxes(0.0, A)
             else:
-                A, w = ms.A, ms.w
-                fluxes = self.fluxes(0.0, ms.A, ms.q)
+                mech = ms.fields()
+                fluxes = self.fluxes(0.0, ms.A, ms.q) if self.thermal is not None else None
+            if self.thermal is None:
+                return State(t=0.0, step=0, **mech)
             F0, _ = self.thermal.residual_tangent(T, fluxes)
             V = self.thermal_scheme.initial_rate(self.thermal.C, F0)
-            if ms is None:
-                return State(t=0.0, step=0, T=T, V=V, A=A, w=w)
-            return State(t=0.0, step=0, T=T, V=V, R=ms.R, Rd=ms.Rd, Rdd=ms.Rdd, A=ms.A, w=ms.w, wd=ms.wd,
-                         q=ms.q, qd=ms.qd, qdd=ms.qdd)
+            return State(t=0.0, step=0, T=T, V=V, **mech)
 
     def check_state(self, state: State):
         """Raise a ValueError naming the first field of ``state`` that does not fit this model."""

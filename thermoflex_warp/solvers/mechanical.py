@@ -6,7 +6,7 @@ towards ``target``).
 """
 from ..environment.attitude import pd_torque, resolve_attitude
 from ..state import State
-from .structural import MechState, StructuralStepper
+from .structural import MECH_FIELDS, MechState, StructuralStepper
 
 
 def structural_stepper(model, f_ext=None, kg_thermal=None) -> StructuralStepper:
@@ -28,13 +28,12 @@ def structural_stepper(model, f_ext=None, kg_thermal=None) -> StructuralStepper:
 
 def mech_state(state: State) -> MechState:
     """The structural part of a State, as the stepper carries it."""
-    return MechState(state.t, state.R, state.Rd, state.Rdd, state.A, state.w, state.wd, state.q, state.qd, state.qdd)
+    return MechState(state.t, *(getattr(state, k) for k in MECH_FIELDS))
 
 
 def with_mech(state: State, ms: MechState, **thermal) -> State:
     """The State one step after ``state`` with the structural part ``ms`` (and thermal fields)."""
-    return State(t=ms.t, step=state.step + 1, R=ms.R, Rd=ms.Rd, Rdd=ms.Rdd, A=ms.A, w=ms.w, wd=ms.wd,
-                 q=ms.q, qd=ms.qd, qdd=ms.qdd, **thermal)
+    return State(t=ms.t, step=state.step + 1, **ms.fields(), **thermal)
 
 
 class MechanicalSolver:

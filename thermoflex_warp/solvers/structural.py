@@ -14,7 +14,7 @@ accelerations use the tangent (1 - am) M + (1 - af)(gamma h C_t + beta h^2 K_t),
 elastic block factorised once per step and the six rigid unknowns through a bordered
 Schur complement.
 """
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -80,6 +80,10 @@ class BorderedMass:
                         [sp.csr_matrix(self.Mrf.T), self.Mff]], format="csr")
 
 
+#: the structural fields of a state, after its time t
+MECH_FIELDS = ("R", "Rd", "Rdd", "A", "w", "wd", "q", "qd", "qdd")
+
+
 @dataclass
 class MechState:
     """Everything the structural integrator carries (true accelerations: Chung-Hulbert form)."""
@@ -95,9 +99,9 @@ class MechState:
     qd: np.ndarray
     qdd: np.ndarray
 
-    def copy(self):
-        return replace(self, **{k: np.array(getattr(self, k)) for k in
-                                ("R", "Rd", "Rdd", "A", "w", "wd", "q", "qd", "qdd")})
+    def fields(self) -> dict:
+        """The fields after t by name (those of a :class:`~thermoflex_warp.state.State` too)."""
+        return {k: getattr(self, k) for k in MECH_FIELDS}
 
 
 class StructuralStepper:
