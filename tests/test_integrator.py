@@ -14,7 +14,8 @@ import pytest
 import scipy.sparse as sp
 from scipy.linalg import expm
 
-from thermoflex_warp.solvers.integrator import ConvergenceError, FirstOrderAlpha
+from thermoflex_warp.errors import ConvergenceError
+from thermoflex_warp.solvers.integrator import FirstOrderAlpha
 
 RHOS = [0.0, 0.5, 0.6, 1.0]
 from thermoflex_warp.constants import SIGMA  # noqa: E402

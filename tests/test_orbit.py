@@ -11,7 +11,8 @@ import pytest
 from scipy import integrate
 from scipy.optimize import brentq
 
-from thermoflex_warp.environment.orbit import (AU, EARTH_RADIUS, R_SUN, Environment, Orbit,
+from thermoflex_warp.constants import AU, EARTH_RADIUS, R_SUN
+from thermoflex_warp.environment.orbit import (Environment, Orbit,
                                    earth_view_factor, eclipse_fraction)
 
 RE = EARTH_RADIUS

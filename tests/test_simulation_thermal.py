@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from thermoflex_warp import load_case, load_results
-from thermoflex_warp.solvers.integrator import ConvergenceError
+from thermoflex_warp.errors import ConvergenceError
 from thermoflex_warp.environment.orbit import Orbit
-from thermoflex_warp.simulation import Simulation, StiffGradientWarning, time_grid
+from thermoflex_warp.model import StiffGradientWarning
+from thermoflex_warp.simulation import Simulation, time_grid
 
 
 

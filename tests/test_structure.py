@@ -126,7 +126,7 @@ def test_spin_up_bounded_with_stiffening_diverges_without():
     Om, T = 1.5 * w0, 12.0 * 2 * np.pi / w0
     case = case.override({"attitude.spin_rate": Om, "attitude.spin_time": T, "solver.dt": 0.02,
                           "structure.geometric_stiffening": True, "output.every": 5})
-    from thermoflex_warp.solvers.integrator import ConvergenceError
+    from thermoflex_warp.errors import ConvergenceError
     res = Simulation(case, mechanical_only=True).run(t_end=2.0 * T, progress=False)
     stiff_tip, t = np.abs(res["tip_deflection"][:, 0]), res["time"]
     after, last = (t > T) & (t < 1.25 * T), t > 1.75 * T
@@ -156,7 +156,7 @@ def test_mechanical_only_run_records_its_arrays(tmp_path):
 
 
 def test_dt_over_a_twentieth_of_the_first_period_is_refused():
-    from thermoflex_warp.config.case import CaseError
+    from thermoflex_warp.errors import CaseError
     with pytest.raises(CaseError, match="solver.dt"):
         Simulation(load_case("leo-solar-array").override({"solver.dt": 0.5}), mechanical_only=True)
 

@@ -11,7 +11,7 @@ pytest.importorskip("distributed")
 def test_expand_is_the_cartesian_product_in_order():
     pts = expand({"a": [1, 2], "b": ["x", "y", "z"]})
     assert len(pts) == 6 and pts[0] == {"a": 1, "b": "x"} and pts[-1] == {"a": 2, "b": "z"}
-    from thermoflex_warp.config.case import CaseError
+    from thermoflex_warp.errors import CaseError
     with pytest.raises(CaseError):
         expand({"a": []})
 

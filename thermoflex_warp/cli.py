@@ -110,7 +110,7 @@ def cmd_run(args):
 
 
 def cmd_resume(args):
-    from .config.case import CaseError
+    from .errors import CaseError
     from .simulation import Simulation
     if args.case or args.sets or args.thermal_only or args.mechanical_only or args.coupling:
         raise CaseError("--resume", args.resume, "no CASE, --set, --coupling or run kind: the case is read back from DIR")
@@ -121,7 +121,7 @@ def cmd_resume(args):
 
 
 def _run_and_save(sim, case, out, args):
-    from .solvers.integrator import ConvergenceError
+    from .errors import ConvergenceError
     try:
         res = sim.run(t_end=args.t_end, progress=not args.no_progress, checkpoint_dir=out)
     except ConvergenceError as exc:
@@ -185,7 +185,8 @@ def cmd_stability(args):
 
 
 def cmd_sweep(args):
-    from .config.case import CaseError, parse_param
+    from .config.case import parse_param
+    from .errors import CaseError
     from .sweeps import sweep
     if not args.param:
         raise CaseError("--param", None, "at least one --param KEY=V1,V2,...")
@@ -252,7 +253,7 @@ def cmd_cases(args):
 
 
 def main(argv=None):
-    from .config.case import CaseError
+    from .errors import CaseError
     ap = build_parser()
     args = ap.parse_args(argv)
     if args.command is None:

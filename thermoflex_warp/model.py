@@ -17,7 +17,8 @@ import warnings
 import numpy as np
 import warp as wp
 
-from .config import CaseError, check_time_step
+from .config import check_time_step
+from .errors import CaseError
 from .constants import RUN_KINDS
 from .environment.attitude import AttitudeModel
 from .environment.heating import PlateHeating, heating_view

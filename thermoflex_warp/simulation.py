@@ -14,12 +14,12 @@ import time
 import numpy as np
 import warp as wp
 
-from .config import CaseError, case_to_toml, load_case
-from .errors import ConvergenceError
+from .config import case_to_toml, load_case
+from .errors import CaseError, ConvergenceError
 from .io.checkpoint import read_checkpoint, write_checkpoint
 from .io.progress import Progress
 from .io.results import Results, versions
-from .model import StiffGradientWarning, build_model  # noqa: F401  (StiffGradientWarning re-exported)
+from .model import build_model
 from .recorder import Recorder
 from .solvers import make_solver
 from .state import State

@@ -34,7 +34,7 @@ def expand(params):
     keys = list(params)
     for k in keys:
         if not isinstance(params[k], (list, tuple)) or not params[k]:
-            from .config.case import CaseError
+            from .errors import CaseError
             raise CaseError(k, params[k], "a non-empty list of values")
     return [dict(zip(keys, combo)) for combo in itertools.product(*(params[k] for k in keys))]
 
@@ -57,7 +57,7 @@ def run_point(case_toml, overrides, directory, kind="coupled", t_end=None, devic
                      thermal_only=kind == "thermal-only", mechanical_only=kind == "mechanical-only")
     d.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(d / "params.json", json.dumps(jsonable(overrides)).encode())
-    from .solvers.integrator import ConvergenceError
+    from .errors import ConvergenceError
     try:
         res = sim.run(t_end=t_end, progress=False, checkpoint_dir=d)
     except ConvergenceError as exc:

@@ -24,7 +24,8 @@ w, T_d the tip temperature difference [K]:
 import numpy as np
 import warp as wp
 
-from ..config.case import CaseError, load_case
+from ..config.case import load_case
+from ..errors import CaseError
 from ..environment.attitude import resolve_attitude
 from ..environment.orbit import Orbit
 from ..fe import linalg

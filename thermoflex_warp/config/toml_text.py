@@ -10,7 +10,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from .schema import CaseError
+from ..errors import CaseError
 
 __all__ = ["tomllib", "parse_value", "parse_set", "parse_param", "split_values", "dumps",
            "DOTTED_KEY"]

@@ -15,9 +15,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..fe.mesh import plate_axes
-# the rotation helpers live in rotations.py; re-exported here for the existing imports
-from ..rotations import (matrix_to_quat, matrix_to_rotvec, quat_to_matrix,  # noqa: F401
-                         rotation_angle_deg, rotvec_to_matrix, skew)
+from ..rotations import matrix_to_quat, matrix_to_rotvec, quat_to_matrix, rotvec_to_matrix
 
 
 # ---------------------------------------------------------------- kinematics

@@ -13,10 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import AU, EARTH_RADIUS, MU_EARTH, R_SUN, SIGMA  # noqa: F401  (re-exported)
+from ..constants import AU, EARTH_RADIUS, MU_EARTH, R_SUN
 
 __all__ = [
-    "MU_EARTH", "SIGMA", "AU", "R_SUN", "EARTH_RADIUS",
     "earth_view_factor", "eclipse_fraction", "Environment", "Orbit",
 ]
 

@@ -14,8 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-# the atomic writes live in io/atomic.py; re-exported here for io/checkpoint.py and bench.py
-from .atomic import atomic_savez, atomic_write_bytes  # noqa: F401
+from .atomic import atomic_savez, atomic_write_bytes
 
 THERMAL = ("coupled", "thermal-only")          # run kinds with temperatures and fluxes
 MECHANICAL = ("coupled", "mechanical-only")     # run kinds with a flexible structure

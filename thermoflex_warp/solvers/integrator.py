@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConvergenceError  # noqa: F401  (re-exported)
+from ..errors import ConvergenceError
 from ..fe import linalg
 from ..timing import timed
 
