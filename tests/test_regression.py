@@ -1,7 +1,13 @@
 """Behaviour unchanged through the architecture change (issue 13).
 
 Reference: ``tests/regression/reference/<name>.npz``, the ``results.npz`` arrays that the code
-before the change (main at 4ef205a) wrote for each run of ``tests/regression/runs.py``: every
+before the change (main at 4ef205a) wrote for each run of ``tests/regression/runs.py``; they were
+regenerated once, at issue 14 item 10 (the structural Newton's convergence test scaled by the
+displacement of the problem, docs/structure.md "Time integration"), from the commit before that
+change (ef11fbf) plus the change, after the runs whose iteration sequence changed (leo-reduced,
+leo-mechanical-only, leo-mechanical-only-resumed) were shown to differ from the old references only
+at the Newton-tolerance level (the other runs' arrays came out equal; their files were kept).  Regenerate them only for such a stated reason (a deliberate change
+of the numbers, with the measured differences in the commit message).  The runs: every
 bundled case at a coarse mesh and each run kind, the three coupling models, the direct and the
 Krylov thermal solves, the reduced structure, nodal fields, two plates, a controlled attitude
 and checkpointed runs that were stopped and resumed.  Moving code must not change an

@@ -195,3 +195,71 @@ def test_bending_membrane_groups_of_two_plates_do_not_couple():
     for A in (st.K_ff, st.M_ff):
         assert A[b][:, m].count_nonzero() == 0 and A[b][:, b].count_nonzero() > 0 and A[m][:, m].count_nonzero() > 0
     assert Structure(Case.from_dict(d).override({"structure.modes": 3})).bending_membrane_groups() is None
+
+
+def test_spin_only_run_converges_in_two_iterations_with_one_factorisation():
+    """A free-floating satellite spinning about the plate width (leo-solar-array, 4 x 2 mesh, w = 0.05 rad/s,
+    mechanical-only, h = 0.05 s): the only elastic motion is the centrifugal membrane stretch, |q| ~ 1e-8 m.
+    The Newton test relative to the step's displacement of the plate points (docs/structure.md, Time
+    integration: d = max(|q|, L |dtheta|, |dR|)) converges in 2 iterations once the start-up membrane transient of
+    the algorithmic accelerations (amplitude x rho_inf per step) has decayed, and never needs more than
+    refactor_after = 3, so the tangent is factorised once for the run.  Reference: the old floor
+    tol * max(|q|, 1e-9) took 4 iterations and a factorisation in each of the first 10 steps, 3 afterwards
+    (issue 14 item 10: 24.6 instead of 66.3 steps/s)."""
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [4, 2], "attitude.angular_velocity": [0.0, 0.05, 0.0]})
+    sim = Simulation(case, mechanical_only=True)
+    its = []
+    for _ in range(40):
+        sim.step()
+        its.append(sim.solver.iterations)
+    stepper = sim.solver.stepper
+    assert stepper.factorizations == 1, its
+    assert max(its) <= stepper.refactor_after, its
+    assert max(its[12:]) <= 2, its
+    assert np.max(np.abs(sim.state.q)) < 1e-6                      # the structure did stay (nearly) rigid
+
+
+def _old_floor_stepper(st, tol):
+    """The structural stepper with the convergence test before issue 14 item 10: corrections <= tol * max(|q_n|,
+    |q_n+1|, 1e-9), rotation measured with max(plate length, 1 m), no round-off term."""
+    class Old(StructuralStepper):
+        def displacement_scale(self, s, trial):
+            return max(float(np.abs(s.q).max()), float(np.abs(trial.q).max()), 1e-9)
+
+        @property
+        def reach(self):
+            return max(max(m.length for m in self.st.meshes), 1.0)
+    return Old(st, SecondOrderAlpha(0.6), "free", tol=tol)
+
+
+def test_scaled_newton_test_keeps_the_answer_of_the_old_test_with_elastic_motion(monkeypatch):
+    """A spinning free-floating satellite (w = 0.05 rad/s) with real elastic motion (first clamped mode, 1 mm):
+    the old test (relative to |q|) was well scaled there, and the new one (docs/structure.md, Time integration)
+    gives the same q and attitude to within the sum of the per-step bounds, N tol max(d) (N = 40 steps,
+    tol = 1e-8; d = L |dtheta| = 6.7e-3 m dominates here, bound 2.7e-9 m; measured 7e-13 m in q, 7e-10 of |q|)."""
+    import thermoflex_warp.solvers.structural as structural
+    case = load_case("leo-solar-array").override({"plate.0.mesh": [4, 2]})
+    st = Structure(case)
+    fe = st.bodies[0].fe
+    q0 = fe.clamped_modes(1)[1][fe.free, 0]
+    q0 = 1e-3 * q0 / np.abs(q0).max()
+    tol, h, n = 1e-8, 0.05, 40
+    new = StructuralStepper(st, SecondOrderAlpha(0.6), "free", tol=tol)
+
+    def run(stp):
+        s = stp.initial_state(np.eye(3), np.array([0.0, 0.05, 0.0]), q0)
+        out, dmax = [], 0.0
+        for k in range(n):
+            s1, _ = stp.step(s, h, k)
+            dmax = max(dmax, new.displacement_scale(s, s1))
+            s = s1
+            out.append((s.q.copy(), s.A.copy()))
+        return out, dmax
+    got, dmax = run(new)
+    monkeypatch.setattr(structural, "ROUNDOFF", 0.0)
+    old, _ = run(_old_floor_stepper(st, tol))
+    bound = n * tol * dmax
+    dq = max(np.abs(qa - qb).max() for (qa, _), (qb, _) in zip(got, old))
+    dA = max(new.reach * np.abs(Aa - Ab).max() for (_, Aa), (_, Ab) in zip(got, old))
+    print(f"d_max {dmax:.3e} m, bound {bound:.3e} m, max |dq| {dq:.3e} m, L max |dA| {dA:.3e} m")
+    assert dq <= bound and dA <= bound

@@ -1,7 +1,11 @@
 """Write reference/<name>.npz for every regression run (tests/regression/runs.py).
 
 Run once from the code that the references stand for:  python tests/regression/make_reference.py
-The references of issue 13 were written from main at 4ef205a, before the architecture change."""
+The references of issue 13 were written from main at 4ef205a, before the architecture change, and
+regenerated at issue 14 item 10 (Newton convergence scaled by the problem: docs/structure.md, "Time
+integration") from ef11fbf plus that change, the three runs whose iterations changed having been shown
+to differ from the old references only at the Newton-tolerance level.  Regenerate them only with such a
+reason, stated with the measured differences in the commit message."""
 import sys
 import tempfile
 import time

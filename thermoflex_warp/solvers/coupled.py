@@ -20,6 +20,7 @@ from ..errors import ConvergenceError
 from ..rotations import matrix_to_rotvec, rotvec_to_matrix
 from ..state import State
 from .mechanical import mech_state, structural_stepper, with_mech
+from .structural import ROUNDOFF
 from .thermal import ThermalStep
 
 
@@ -85,10 +86,12 @@ class CoupledSolver:
                 dT = float(np.max(np.abs(scale * (T1 - T1_prev))))
                 dq = float(np.max(np.abs(trial.q - q1_prev))) if trial.q.size else 0.0
                 Tref = max(float(np.max(np.abs(scale * T1))), 1.0)
-                qref = max(float(np.max(np.abs(trial.q))) if trial.q.size else 0.0, 1e-9)
+                # the structural Newton's scales (docs/structure.md, Time integration): the displacement
+                # d [m] of the step and the reach L [m]; the attitude change moves plate points by L dA
+                L = stepper.reach
+                dref = tol * stepper.displacement_scale(s, trial) + ROUNDOFF * L      # [m]
                 dA = float(np.linalg.norm(matrix_to_rotvec(trial.A.T @ A1_prev)))
-                dA_ref = tol * float(np.linalg.norm(s.w)) * h + 1e-14      # [rad]; floor above round-off
-                if dT <= tol * Tref and dq <= tol * qref and dA <= dA_ref:
+                if dT <= tol * Tref and dq <= dref and L * dA <= dref:
                     break
             T1_prev, q1_prev, A1_prev = T1, trial.q.copy(), trial.A.copy()
         else:

@@ -25,6 +25,10 @@ from ..rotations import matrix_to_rotvec, rotvec_to_matrix, skew
 from ..timing import timed
 from .integrator import same_step
 
+#: round-off floor of a position correction, relative to the reach L of the plate points [-]
+#: (positions of size L carry ~1e-16 L each; the test must not ask for less than a few dozen of them)
+ROUNDOFF = 1e-14
+
 
 @dataclass(frozen=True)
 class SecondOrderAlpha:
@@ -125,6 +129,7 @@ class StructuralStepper:
         self.tol, self.max_iter = tol, max_iter
         self.nr = 0 if mode == "prescribed" else 6
         self.refactor_after = 3
+        self.factorizations = 0       # tangent factorisations since construction (a counter for tests and benches)
         self._lu = None
         self._lu_h = None
         self._lu_mass = None          # factor of the constant M_ff for the initial accelerations (freed by step)
@@ -214,7 +219,7 @@ class StructuralStepper:
         a_n = np.concatenate([s.Rdd, s.wd, s.qdd]) if nr else s.qdd.copy()
         a1 = a_n.copy()
         t_f = s.t + (1.0 - af) * h
-        ref = max(float(np.max(np.abs(s.q))) if s.q.size else 0.0, 1e-9)
+        length = self.reach
         change = np.inf
         if not reuse:
             self._lu = None
@@ -235,6 +240,7 @@ class StructuralStepper:
                         Mrr, Mrf = self.st.rigid_block(np.eye(3), *self._hub_terms(mid))
                     self._lu = self._factor(mid, Kg, h, nr, (Mrr, Mrf, I) if nr else None)
                     self._lu_h = h
+                    self.factorizations += 1
                 if nr:                               # hub-axes form of the translational rows
                     r = r.copy()
                     r[:3] = mid.A.T @ r[:3]
@@ -245,10 +251,10 @@ class StructuralStepper:
             a1 = a1 + da
             dq = b * h * h * np.abs(da[nr:])
             change = float(dq.max()) if dq.size else 0.0
-            if nr:   # rotation (times a length) and hub translation corrections, metres
-                change = max(change, b * h * h * float(np.abs(da[3:6]).max()) * self._length,
+            if nr:   # rotation (times the reach) and hub translation corrections, metres
+                change = max(change, b * h * h * float(np.abs(da[3:6]).max()) * length,
                              b * h * h * float(np.abs(da[:3]).max()))
-            if change <= self.tol * max(ref, float(np.max(np.abs(trial.q))) if trial.q.size else 0.0, 1e-9):
+            if change <= self.tol * self.displacement_scale(s, trial) + ROUNDOFF * length:
                 trial, _ = self._states(s, a_n, a1, h, t_f)
                 return trial, it
         raise ConvergenceError(
@@ -256,13 +262,25 @@ class StructuralStepper:
             f"correction {change:.3e} m after {self.max_iter} iterations; reduce solver.dt",
             t=s.t + h, step=step_index, quantity="displacement correction")
 
+    def displacement_scale(self, s, trial) -> float:
+        """The displacement d [m] of the plate points that a step s -> trial describes (docs/structure.md,
+        Time integration): the elastic one from the undeformed plate, max(|q_n|, |q_n+1|) (inf-norm), or
+        the rigid one over the step, L |dtheta| and |R_n+1 - R_n|, whichever is largest.  The Newton
+        corrections (and the coupled passes' changes) are converged below tol * d."""
+        dq = max(float(np.max(np.abs(s.q))), float(np.max(np.abs(trial.q)))) if s.q.size else 0.0
+        dth = float(np.linalg.norm(matrix_to_rotvec(s.A.T @ trial.A)))
+        return max(dq, self.reach * dth, float(np.linalg.norm(trial.R - s.R)))
+
     def _hub_terms(self, mid):
         _, S, I, Mwf, Sb = self.st.state_terms(mid.q)
         return S, I, Mwf, Sb
 
     @property
-    def _length(self):
-        return max(max(m.length for m in self.st.meshes), 1.0)
+    def reach(self):
+        """The reach L [m]: the largest distance of a plate point from the hub centre, |r_root| + |(L, W/2)|
+        (a rotation correction dtheta moves the plate points by up to L dtheta)."""
+        return max(float(np.linalg.norm(b.root)) + float(np.hypot(m.length, 0.5 * m.width))
+                   for b, m in zip(self.st.bodies, self.st.meshes))
 
     def _states(self, s, a_n, a1, h, t_f):
         sc = self.scheme
