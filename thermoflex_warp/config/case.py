@@ -24,7 +24,7 @@ from ..constants import DEFAULT_CASE
 from .schema import (
     FLUX_NAMES, AttitudeSection, CaseError, CouplingSection, DampingSection, EnvironmentSection,
     HubSection, MaterialSection, OrbitSection, OutputSection, PlateSection, SolverSection,
-    StructureSection, ThermalSection, build_section, check_name, check_string,
+    StructureSection, ThermalSection, build_section, check_name, check_string, safe_name,
 )
 from .toml_text import DOTTED_KEY, dumps, parse_param, parse_set, parse_value, tomllib
 
@@ -78,7 +78,7 @@ class Case:
     @classmethod
     def from_dict(cls, data: Mapping, source: str = "<dict>", name: str = "case") -> "Case":
         """Validate plain case data (as read from TOML); ``name`` is the default of the
-        top-level ``name`` key (load_case passes the file stem)."""
+        top-level ``name`` key (load_case passes the file stem, made a usable name)."""
         return _validate(_plain(data, "case"), source, name)
 
     # -- access ------------------------------------------------------------------------
@@ -250,7 +250,7 @@ def load_case(name_or_path) -> Case:
                         f"a bundled case ({names}) or a path to a .toml file")
     from pathlib import Path
     path = Path(text)
-    return _validate(_read(path, text), os.path.abspath(text), path.stem)
+    return _validate(_read(path, text), os.path.abspath(text), safe_name(path.stem))
 
 
 def list_cases() -> list[tuple[str, str]]:

@@ -98,6 +98,44 @@ def fraction(unit="-"):
     return number(f"[0, 1] [{unit}]", lambda x: 0.0 <= x <= 1.0)
 
 
+def _num(x):
+    """1000 -> "1000", 1e5 -> "1e5", 0.001 -> "1e-3" (range bounds in messages)."""
+    if x == 0 or 0.01 <= abs(x) < 1e4:
+        return f"{x:g}"
+    mant, exp = f"{x:e}".split("e")
+    mant = mant.rstrip("0").rstrip(".")
+    return f"{mant}e{int(exp)}"
+
+
+def within(lo, hi, unit, open_lo=False):
+    """A finite number in [lo, hi] (``open_lo``: (lo, hi]); the message names the range and unit."""
+    left = "(" if open_lo else "["
+    allowed = f"{left}{_num(lo)}, {_num(hi)}] [{unit}]"
+    if open_lo:
+        return number(allowed, lambda x: lo < x <= hi)
+    return number(allowed, lambda x: lo <= x <= hi)
+
+
+def int_within(lo, hi, unit=None):
+    """An integer in lo..hi (bool refused)."""
+    allowed = f"an integer in {lo}..{_num(hi)}" + (f" [{unit}]" if unit else "")
+    return integer(allowed, lambda x: lo <= x <= hi)
+
+
+#: Temperatures [K]: above 1 K (the sky is 2.7 K) and at most 5000 K (above any spacecraft material).
+TEMPERATURE = within(1.0, 5000.0, "K")
+#: Fluxes [W/m^2]: 1e5 is ~70 solar constants (the Sun at 0.12 AU).
+FLUX = within(0.0, 1e5, "W/m^2")
+#: Plate lengths and widths [m]: 1 mm to 1 km.
+LENGTH = within(1e-3, 1e3, "m")
+#: Conductivities [W/(m K)]: from aerogel-like insulation up to 1e9, far above diamond (~2e3), for
+#: the k -> infinity limit studies of the tests.
+CONDUCTIVITY = within(1e-6, 1e9, "W/(m K)")
+#: Time steps [s]: 1 us to ~1 day; end times up to ~32 years (the cost guard, budget.py, bounds the steps).
+STEP = within(1e-6, 1e5, "s")
+END_TIME = within(0.0, 1e9, "s", open_lo=True)
+
+
 def integer(allowed, ok):
     @_checker(allowed)
     def check(v, key):
@@ -141,12 +179,27 @@ def choice(*options):
     return check
 
 
-@_checker("a non-empty string without / or \\")
+NAME_MAX = 100
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*\Z")
+
+
+@_checker(f"one path component of 1..{NAME_MAX} characters: letters, digits, _ . + - "
+          "(first a letter, digit or _; not ending in .)")
 def check_name(v, key):
+    """A case name: the folder ``thermoflex-out/<name>``, so one portable path component (no
+    separator, not "." or "..", not dots-only, no leading "-" or "." and no trailing ".")."""
     check_string(v, key, check_name.allowed)
-    if not v.strip() or any(c in v for c in "/\\\0"):
+    if not v or len(v) > NAME_MAX or not _NAME.match(v) or v.endswith("."):
         raise CaseError(key, v, "not a usable name", check_name.allowed)
     return v
+
+
+def safe_name(text, fallback="case"):
+    """``text`` (e.g. a file stem) made into a name that :func:`check_name` accepts."""
+    out = re.sub(r"[^A-Za-z0-9_.+-]+", "-", str(text)).strip("-.")[:NAME_MAX].rstrip("-.")
+    if out and not _NAME.match(out):
+        out = "_" + out[: NAME_MAX - 1]
+    return out or fallback
 
 
 def vector3(allowed, ok=None, what="number"):
@@ -193,10 +246,10 @@ def orientation(v, key):
     raise CaseError(key, v, "not an attitude", _ORIENT)
 
 
-@_checker('"orbital" or 3 finite numbers [rad/s, hub axes]')
+@_checker('"orbital" or 3 numbers in [-100, 100] [rad/s, hub axes]')
 def angular_velocity(v, key):
     if isinstance(v, (list, tuple)):
-        return vector3(angular_velocity.allowed)(v, key)
+        return vector3(angular_velocity.allowed, lambda x: abs(x) <= 100.0, "component")(v, key)
     if isinstance(v, str) and v == "orbital":
         return v
     raise CaseError(key, v, "not an angular velocity", angular_velocity.allowed)
@@ -228,14 +281,16 @@ def flux_list(v, key):
     return tuple(v)
 
 
-@_checker("3x3 symmetric positive-definite matrix whose principal moments satisfy the "
-          "triangle inequality [kg m^2]")
+@_checker("3x3 symmetric positive-definite matrix whose principal moments lie in [1e-6, 1e14] "
+          "and satisfy the triangle inequality [kg m^2]")
 def inertia(v, key):
     allowed = inertia.allowed
     rows = _seq(v, key, 3, "rows of 3 numbers (3x3)", allowed)
     m = np.array([[_to_float(x, key, allowed) for x in _seq(r, key, 3, "rows of 3 numbers (3x3)",
                                                             allowed)] for r in rows])
     scale = float(np.max(np.abs(m)))
+    if scale > 1e14:
+        raise CaseError(key, v, "an entry over 1e14 kg m^2", allowed)
     if scale == 0.0:
         raise CaseError(key, v, "not positive definite (zero matrix)", allowed)
     a = m / scale
@@ -246,6 +301,8 @@ def inertia(v, key):
     if not np.all(lam > 1e-12):
         raise CaseError(key, v, f"not positive definite (principal moments "
                                 f"{', '.join(f'{x * scale:.6g}' for x in lam)})", allowed)
+    if lam[0] * scale < 1e-6:
+        raise CaseError(key, v, f"a principal moment under 1e-6 kg m^2 ({lam[0] * scale:.6g})", allowed)
     if lam[2] > lam[0] + lam[1] + 1e-6 * lam[2]:
         raise CaseError(key, v, "principal moments break the triangle inequality "
                                 f"({', '.join(f'{x * scale:.6g}' for x in lam)})", allowed)
@@ -279,27 +336,27 @@ class OrbitSection:
     """[orbit]: circular orbit; angles in degrees."""
     altitude: float = _f(500e3, number(">= 100e3 and < 1e8 [m]", lambda x: 100e3 <= x < 1e8))
     beta_deg: float = _f(0.0, number("[-90, 90] [deg]", lambda x: -90.0 <= x <= 90.0))
-    phase_deg: float = _f(0.0, number("any finite number [deg]"))
-    earth_radius: float = _f(EARTH_RADIUS, positive("m"))
+    phase_deg: float = _f(0.0, within(-360.0, 360.0, "deg"))
+    earth_radius: float = _f(EARTH_RADIUS, within(1e6, 1e8, "m"))
     shadow: str = _f("conical", choice("conical", "cylindrical"))
 
 
 @dataclass(frozen=True, kw_only=True)
 class EnvironmentSection:
     """[environment]: solar flux S, albedo factor A_E, Earth IR exitance J_E."""
-    solar_flux: float = _f(1361.0, nonneg("W/m^2"))
+    solar_flux: float = _f(1361.0, FLUX)
     albedo: float = _f(0.30, fraction())
-    earth_ir: float = _f(237.0, nonneg("W/m^2"))
+    earth_ir: float = _f(237.0, FLUX)
     fluxes: tuple = _f(FLUX_NAMES, flux_list)
 
 
 @dataclass(frozen=True, kw_only=True)
 class HubSection:
     """[hub]: the rigid hub; inertia about its centre of mass in hub axes [kg m^2]."""
-    mass: float = _f(500.0, positive("kg"))
+    mass: float = _f(500.0, within(1e-3, 1e12, "kg"))
     inertia: tuple = _f(((400.0, 0.0, 0.0), (0.0, 400.0, 0.0), (0.0, 0.0, 300.0)), inertia)
-    size: tuple = _f((1.0, 1.0, 1.0), vector3("3 numbers > 0 [m]", lambda x: x > 0, "size"))
-    temperature: float = _f(293.15, positive("K"))
+    size: tuple = _f((1.0, 1.0, 1.0), vector3("3 numbers in (0, 1000] [m]", lambda x: 0 < x <= 1e3, "size"))
+    temperature: float = _f(293.15, TEMPERATURE)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -310,21 +367,22 @@ class AttitudeSection:
     angular_velocity: object = _f("orbital", angular_velocity)
     profile: str = _f("inertial", choice("inertial", "orbital-rate", "spin-up"))
     spin_axis: tuple = _f((0.0, 1.0, 0.0), unit_vector())
-    spin_rate: float = _f(0.0, number("any finite number [rad/s]"))
-    spin_time: float = _f(1.0, positive("s"))
+    spin_rate: float = _f(0.0, within(-100.0, 100.0, "rad/s"))
+    spin_time: float = _f(1.0, within(1e-3, 1e7, "s"))
     target: object = _f("nadir", orientation)
-    kp: float = _f(0.0, nonneg("N m/rad"))
-    kd: float = _f(0.0, nonneg("N m s/rad"))
+    kp: float = _f(0.0, within(0.0, 1e9, "N m/rad"))
+    kd: float = _f(0.0, within(0.0, 1e9, "N m s/rad"))
 
 
 @dataclass(frozen=True, kw_only=True)
 class PlateSection:
     """[[plate]]: one thin rectangular panel clamped at its root edge (plate axes P:
     x along ``span_axis``, z along ``normal_axis`` (the top face), y = z x x)."""
-    length: float = _f(REQUIRED, positive("m"))
-    width: float = _f(REQUIRED, positive("m"))
-    thickness: float = _f(REQUIRED, positive("m"))
-    root: tuple = _f((0.5, 0.0, 0.0), vector3("3 finite numbers [m, hub axes]"))
+    length: float = _f(REQUIRED, LENGTH)
+    width: float = _f(REQUIRED, LENGTH)
+    thickness: float = _f(REQUIRED, within(1e-6, 1.0, "m"))
+    root: tuple = _f((0.5, 0.0, 0.0), vector3("3 numbers in [-1000, 1000] [m, hub axes]",
+                                              lambda x: abs(x) <= 1e3))
     span_axis: tuple = _f((1.0, 0.0, 0.0), unit_vector())
     normal_axis: tuple = _f((0.0, 0.0, 1.0), unit_vector())
     mesh: tuple = _f((8, 4), mesh)
@@ -335,7 +393,7 @@ class PlateSection:
     bottom_emissivity: float = _f(0.80, fraction())
     electrical_efficiency: float = _f(0.0, number("[0, 1) [-]", lambda x: 0.0 <= x < 1.0))
     cell_face: str = _f("top", choice("top", "bottom"))
-    root_conductance: float = _f(0.0, nonneg("W/(m K)"))
+    root_conductance: float = _f(0.0, within(0.0, 1e6, "W/(m K)"))
     root_inplane: str = _f("sliding", choice("sliding", "clamped"))
 
     def _cross_check(self, path):
@@ -356,14 +414,14 @@ class PlateSection:
 @dataclass(frozen=True, kw_only=True)
 class MaterialSection:
     """[materials.NAME]: isotropic material; ``conductivity_z`` through the thickness."""
-    density: float = _f(REQUIRED, positive("kg/m^3"))
-    youngs_modulus: float = _f(REQUIRED, positive("Pa"))
+    density: float = _f(REQUIRED, within(1e-2, 1e5, "kg/m^3"))
+    youngs_modulus: float = _f(REQUIRED, within(1e3, 1e13, "Pa"))
     poisson_ratio: float = _f(REQUIRED, number("(-1, 0.5) [-]", lambda x: -1.0 < x < 0.5))
     expansion: float = _f(REQUIRED, number("|x| < 1e-3 [1/K]", lambda x: abs(x) < 1e-3))
-    conductivity: float = _f(REQUIRED, positive("W/(m K)"))
-    conductivity_z: float = _f(None, positive("W/(m K)"))
-    specific_heat: float = _f(REQUIRED, positive("J/(kg K)"))
-    reference_temperature: float = _f(293.15, positive("K"))
+    conductivity: float = _f(REQUIRED, CONDUCTIVITY)
+    conductivity_z: float = _f(None, CONDUCTIVITY)
+    specific_heat: float = _f(REQUIRED, within(1.0, 1e5, "J/(kg K)"))
+    reference_temperature: float = _f(293.15, TEMPERATURE)
 
     def _cross_check(self, path):
         if self.conductivity_z is None:
@@ -374,7 +432,7 @@ class MaterialSection:
 @dataclass(frozen=True, kw_only=True)
 class ThermalSection:
     """[thermal]: uniform initial temperature T0 (T1 starts at 0)."""
-    initial_temperature: float = _f(290.0, positive("K"))
+    initial_temperature: float = _f(290.0, TEMPERATURE)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -387,36 +445,37 @@ class CouplingSection:
 class StructureSection:
     """[structure]: geometric stiffening on/off; modes = 0 full FE model, N > 0 reduced."""
     geometric_stiffening: bool = _f(True, boolean)
-    modes: int = _f(0, integer("an integer >= 0", lambda x: x >= 0))
+    modes: int = _f(0, int_within(0, 1000))
 
 
 @dataclass(frozen=True, kw_only=True)
 class DampingSection:
     """[damping]: Rayleigh damping C = a_M M + b_K K."""
-    rayleigh_mass: float = _f(0.0, nonneg("1/s"))
-    rayleigh_stiffness: float = _f(0.0, nonneg("s"))
+    rayleigh_mass: float = _f(0.0, within(0.0, 1e3, "1/s"))
+    rayleigh_stiffness: float = _f(0.0, within(0.0, 100.0, "s"))
 
 
 @dataclass(frozen=True, kw_only=True)
 class SolverSection:
     """[solver]: time step, end time, generalised-alpha rho_inf, Newton settings."""
-    dt: float = _f(0.05, positive("s"))
-    t_end: float = _f(600.0, positive("s"))
-    thermal_dt: float | None = _f(None, positive("s"))
-    thermal_t_end: float | None = _f(None, positive("s"))
+    dt: float = _f(0.05, STEP)
+    t_end: float = _f(600.0, END_TIME)
+    thermal_dt: float | None = _f(None, STEP)
+    thermal_t_end: float | None = _f(None, END_TIME)
     rho_inf: float = _f(0.6, fraction())
-    tolerance: float = _f(1e-8, number("(0, 1) [-]", lambda x: 0.0 < x < 1.0))
-    max_iterations: int = _f(30, integer("an integer >= 1", lambda x: x >= 1))
+    tolerance: float = _f(1e-8, number("[1e-16, 1) [-]", lambda x: 1e-16 <= x < 1.0))
+    max_iterations: int = _f(30, int_within(1, 1000))
     device: str = _f("cpu", device)
     linear_solver: str = _f("direct", choice("direct", "krylov"))
+    allow_large: bool = _f(False, boolean)     # run past the cost guard (config/budget.py)
 
 
 @dataclass(frozen=True, kw_only=True)
 class OutputSection:
     """[output]: record every N steps, nodal fields, checkpoint every N steps (0: none)."""
-    every: int = _f(1, integer("an integer >= 1 [steps]", lambda x: x >= 1))
+    every: int = _f(1, int_within(1, 1e9, "steps"))
     fields: bool = _f(False, boolean)
-    checkpoint_every: int = _f(0, integer("an integer >= 0 [steps, 0 = none]", lambda x: x >= 0))
+    checkpoint_every: int = _f(0, int_within(0, 1e9, "steps, 0 = none"))
 
 
 def build_section(cls, table, path, label):

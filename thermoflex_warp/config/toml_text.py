@@ -19,15 +19,29 @@ DOTTED_KEY = re.compile(r"[A-Za-z0-9_-]+(\.[A-Za-z0-9_-]+)*\Z")
 _EXAMPLE = "KEY=VALUE, e.g. plate.0.thickness=0.003"
 
 
-def parse_value(text: str):
+_TOML_OPENERS = ("[", "{", '"', "'")
+
+
+def parse_value(text: str, key: str = "value"):
     """A VALUE as TOML (``tomllib.loads("v = " + VALUE)["v"]``); if it is not TOML, the
-    bare string (so ``shadow=cylindrical`` works)."""
+    bare string (so ``shadow=cylindrical`` works), except text that opens like a TOML array,
+    inline table or quoted string (``[8,``, ``{a = 1``, ``"x``): that is a typing error, refused
+    with :class:`CaseError` at ``key``."""
     text = text.strip()
     try:
         data = tomllib.loads("v = " + text)
-    except (ValueError, TypeError):
+    except (ValueError, TypeError) as exc:
+        if text.startswith(_TOML_OPENERS):
+            raise CaseError(key, text, "not valid TOML",
+                            "a TOML value, e.g. [16, 8], \"text\", {a = 1}",
+                            detail=f"not valid TOML ({exc}); allowed: a TOML value, e.g. "
+                                   "[16, 8], \"text\" (or a bare word)") from None
         return text
-    return data["v"] if list(data) == ["v"] else text
+    if list(data) != ["v"]:
+        if text.startswith(_TOML_OPENERS):
+            raise CaseError(key, text, "not one TOML value", "a TOML value, e.g. [16, 8]")
+        return text
+    return data["v"]
 
 
 def _split_key(text, what):
@@ -45,7 +59,7 @@ def _split_key(text, what):
 def parse_set(text: str) -> tuple[str, object]:
     """``"plate.0.thickness=0.003"`` -> ``("plate.0.thickness", 0.003)``."""
     key, value = _split_key(text, "KEY=VALUE setting")
-    return key, parse_value(value)
+    return key, parse_value(value, key)
 
 
 def split_values(text: str) -> list[str]:
@@ -84,7 +98,7 @@ def parse_param(text: str) -> tuple[str, list]:
     if any(not p.strip() for p in pieces):
         raise CaseError(key, value.strip(), "empty value in the list",
                         "comma-separated values, e.g. 0,1e-4,1e-3")
-    return key, [parse_value(p) for p in pieces]
+    return key, [parse_value(p, key) for p in pieces]
 
 
 # --------------------------------------------------------------------------- writer
