@@ -15,6 +15,7 @@ import numpy as np
 import warp as wp
 
 from .config import case_to_toml, load_case
+from .config.budget import check_budget, check_end_time, estimate
 from .errors import CaseError, ConvergenceError
 from .io.checkpoint import read_checkpoint, write_checkpoint
 from .io.progress import Progress
@@ -60,9 +61,11 @@ class Simulation:
     """
 
     def __init__(self, case, device=None, coupling=None, thermal_only=False, mechanical_only=False):
+        case = load_case(case)            # a Case passes through; a bundled name or a path is loaded
         if thermal_only and mechanical_only:
             raise CaseError("run", "thermal-only and mechanical-only", "one of them")
         kind = "thermal-only" if thermal_only else ("mechanical-only" if mechanical_only else "coupled")
+        check_budget(estimate(case, kind))  # the model's memory, before anything is built
         self.case = case
         self.model = build_model(case, device, coupling, kind)
         self.solver = make_solver(self.model)
@@ -167,9 +170,8 @@ class Simulation:
         if t_end is None:
             sol = self.case.solver
             t_end = sol.thermal_t_end if (self.kind == "thermal-only" and sol.thermal_t_end) else sol.t_end
-        t_end = float(t_end)
-        if t_end <= self.t:
-            raise CaseError("solver.t_end", t_end, f"> {self.t} s (the current time)")
+        t_end = check_end_time(t_end, self.t, self.kind)       # finite, in range, after now
+        check_budget(estimate(self.case, self.kind, t_end, t0=self.t))
         wall0 = time.perf_counter()
         model, rec = self.model, self.recorder
         with wp.ScopedDevice(model.device):

@@ -18,10 +18,29 @@ def free_floating_frequencies(structure: Structure, count=6):
     return (np.sqrt(elastic) / (2 * np.pi))[:count]
 
 
+#: the largest ``count`` of :func:`modes`
+MAX_COUNT = 1000
+
+
+def check_count(count):
+    """``count`` as an int in 1..MAX_COUNT, else CaseError (a ValueError) naming ``count``."""
+    from ..errors import CaseError
+    allowed = f"an integer in 1..{MAX_COUNT}"
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)):
+        raise CaseError("count", count, "expected an integer", allowed)
+    if not 1 <= int(count) <= MAX_COUNT:
+        raise CaseError("count", count, "out of range", allowed)
+    return int(count)
+
+
 def modes(case, count=6, device=None):
-    """{'plate_clamped_hz': [[...] per plate], 'free_floating_hz': [...]} natural frequencies [Hz]."""
+    """{'plate_clamped_hz': [[...] per plate], 'free_floating_hz': [...]} natural frequencies [Hz]
+    (``count`` per list, 1..1000; fewer where the mesh has fewer)."""
+    from ..config.budget import check_budget, estimate
     from ..config.case import load_case
+    count = check_count(count)
     case = load_case(case)
+    check_budget(estimate(case, "mechanical-only"))   # the structure's memory, before it is built
     device = resolve_device(device or "cpu")
     st = Structure(case, device)
     clamped = [b.fe.clamped_modes(count)[0].tolist() for b in st.bodies]
