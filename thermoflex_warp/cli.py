@@ -20,6 +20,14 @@ def _add_case_argument(p):
     p.add_argument("case", nargs="?", default=None, help="bundled case name or path to a TOML file")
 
 
+def _add_kind(group):
+    group.add_argument("--thermal-only", action="store_true",
+                       help="temperatures only: the structure held rigid, the attitude as the case says "
+                            "(step solver.thermal_dt, end solver.thermal_t_end where given)")
+    group.add_argument("--mechanical-only", action="store_true",
+                       help="the structure and attitude only, thermal loads off (no heating, no temperatures)")
+
+
 def build_parser():
     ap = argparse.ArgumentParser(prog="thermoflex", description=(
         "Rigid-flexible-thermal coupled dynamics of a satellite with flexible solar-array plates in LEO."))
@@ -31,17 +39,17 @@ def build_parser():
     run.add_argument("--device", default=None, help="Warp device: cpu | cuda:0 (default: solver.device of the case)")
     run.add_argument("--coupling", choices=COUPLING_MODELS, default=None,
                      help="coupling model (default: coupling.model of the case)")
-    run.add_argument("--t-end", type=float, default=None, metavar="S", help="end time [s] (default solver.t_end)")
+    run.add_argument("--t-end", type=float, default=None, metavar="S",
+                     help="end time [s], in (0, 1e9] (default solver.t_end; solver.thermal_t_end for --thermal-only)")
     _add_case_overrides(run)
     g = run.add_mutually_exclusive_group()
-    g.add_argument("--thermal-only", action="store_true", help="temperatures only, structure held rigid")
-    g.add_argument("--mechanical-only", action="store_true", help="structure only, thermal loads off")
+    _add_kind(g)
     run.add_argument("--no-progress", action="store_true", help="no progress line")
     run.add_argument("--resume", default=None, metavar="DIR",
                      help="continue the run in DIR from its last checkpoint (the case is read back from DIR)")
     md = sub.add_parser("modes", help="natural frequencies [Hz]: each plate clamped, and the free-floating satellite")
     _add_case_argument(md)
-    md.add_argument("--count", type=int, default=6, help="frequencies per list (default 6)")
+    md.add_argument("--count", type=int, default=6, help="frequencies per list, 1..1000 (default 6)")
     md.add_argument("--json", action="store_true", help="print one JSON object")
     md.add_argument("--device", default=None, help="Warp device for the element kernels")
     _add_case_overrides(md)
@@ -59,15 +67,17 @@ def build_parser():
     sw.add_argument("--gpus", type=int, default=0, help="one worker per GPU, each seeing its own device")
     sw.add_argument("--scheduler", default=None, metavar="ADDRESS", help="an existing Dask scheduler (tcp:// or tls://)")
     sw.add_argument("--output", "-o", default=None, metavar="DIR", help="default thermoflex-out/<case>-sweep")
-    sw.add_argument("--t-end", type=float, default=None, metavar="S")
-    g2 = sw.add_mutually_exclusive_group()
-    g2.add_argument("--thermal-only", action="store_true")
-    g2.add_argument("--mechanical-only", action="store_true")
-    ck = sub.add_parser("check", help="validate a case (and its structural step) without running it")
+    sw.add_argument("--t-end", type=float, default=None, metavar="S",
+                    help="end time [s] of every point, in (0, 1e9] (default solver.t_end of each point's case)")
+    _add_kind(sw.add_mutually_exclusive_group())
+    ck = sub.add_parser("check", help="validate a case (and its structural step) and estimate what a run costs "
+                                      "(steps, records, dofs, memory) without running it")
     _add_case_argument(ck)
     _add_case_overrides(ck)
+    ck.add_argument("--t-end", type=float, default=None, metavar="S", help="end time [s] of the run to estimate")
+    _add_kind(ck.add_mutually_exclusive_group())
     bn = sub.add_parser("bench", help="the performance table: assembly (vs scikit-fem), heating kernel, coupled step")
-    bn.add_argument("--device", default="cpu")
+    bn.add_argument("--device", default="cpu", help="Warp device to time: cpu | cuda | cuda:N (default cpu)")
     bn.add_argument("--json", action="store_true", help="print a list of rows as JSON")
     bn.add_argument("--quick", action="store_true", help="small meshes only (under a minute on a CPU)")
     bn.add_argument("--sizes", default=None, help="meshes, e.g. 16x8,64x32 (default: the ladder of the device)")
@@ -139,7 +149,10 @@ def _run_and_save(sim, case, out, args):
           f"in {res.meta['wall_time_s']:.1f} s (Newton iterations: {res.meta['newton_iterations_total']})")
     for k, v in pk.items():
         print(f"  {k}: {v:.6g}")
-    print(f"  wrote {out / 'results.npz'}, {out / 'summary.json'}, {out / 'summary.png'}")
+    wrote = [out / "results.npz", out / "summary.json", out / "summary.png"]
+    if case.output.fields and (out / "fields.xdmf").exists():
+        wrote.append(out / "fields.xdmf")
+    print("  wrote " + ", ".join(str(p) for p in wrote))
     return 0
 
 
@@ -152,8 +165,9 @@ def _run_label(meta):
 def cmd_modes(args):
     import json
     from .analysis.modes import modes
-    if args.count < 1:
-        print(f"thermoflex: --count = {args.count}: allowed >= 1", file=sys.stderr)
+    from .analysis.modes import MAX_COUNT
+    if not 1 <= args.count <= MAX_COUNT:
+        print(f"thermoflex: --count = {args.count}: allowed 1..{MAX_COUNT}", file=sys.stderr)
         return EXIT_BAD_INPUT
     case = _load(args.case, args.sets)
     out = modes(case, args.count, device=args.device)
@@ -209,13 +223,25 @@ def cmd_sweep(args):
 
 
 def cmd_check(args):
+    from .config.budget import check_budget, check_end_time, default_t_end, estimate
     from .config.case import check_time_step, time_step_limit
     case = _load(args.case, args.sets)
-    check_time_step(case)
-    limit, _ = time_step_limit(case)
-    print(f"{case.name}: valid ({len(case.plates)} plate(s), dt = {case.solver.dt} s <= {limit:.4g} s, "
-          f"t_end = {case.solver.t_end} s)")
+    kind = _kind(args)
+    t_end = check_end_time(default_t_end(case, kind) if args.t_end is None else args.t_end, 0.0, kind)
+    if kind == "thermal-only":
+        step = f"dt = {case.solver.thermal_dt or case.solver.dt} s"
+    else:
+        check_time_step(case)
+        limit, _ = time_step_limit(case)
+        step = f"dt = {case.solver.dt} s <= {limit:.4g} s"
+    budget = check_budget(estimate(case, kind, t_end))
+    print(f"{case.name}: valid ({len(case.plates)} plate(s), {step}, t_end = {t_end:g} s)")
+    print(f"  estimate: {budget.summary()}")
     return 0
+
+
+def _kind(args):
+    return "thermal-only" if args.thermal_only else ("mechanical-only" if args.mechanical_only else "coupled")
 
 
 def cmd_bench(args):

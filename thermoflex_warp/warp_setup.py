@@ -1,22 +1,63 @@
-"""Warp initialisation and device selection shared by the package."""
+"""Warp initialisation and device selection shared by the package.
+
+On a machine without the NVIDIA driver, Warp's native ``wp_init`` prints "Warp CUDA warning:
+Could not find or load the NVIDIA CUDA driver. GPU execution will not be available." to the
+process's stderr (C ``fprintf``, so neither ``warp.config.quiet`` nor Python's warnings filter
+it).  Unless a CUDA device is asked for, :func:`init` runs ``wp.init()`` with file descriptor 2
+sent to a temporary file and writes back everything but that one line, so real errors still
+show.  A CUDA device asked for where there is none is refused by :func:`resolve_device` with its
+own message.  ``THERMOFLEX_WARP_VERBOSE=1`` shows Warp's output unfiltered.
+"""
+import os
+import sys
+import tempfile
+
 import warp as wp
 
 wp.config.quiet = True
 wp.config.log_level = 30
 _initialised = False
+#: the one line of Warp's native initialisation that init() leaves out unless CUDA was asked for
+DRIVER_WARNING = "Could not find or load the NVIDIA CUDA driver"
 
 
-def init():
+def _init_without_driver_warning():
+    """wp.init() with fd 2 captured; every captured line but DRIVER_WARNING's goes back to fd 2."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):
+        wp.init()
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            wp.init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            lines = tmp.read().decode("utf-8", "replace").splitlines(keepends=True)
+            kept = "".join(line for line in lines if DRIVER_WARNING not in line)
+            if kept:
+                os.write(2, kept.encode("utf-8", "replace"))
+
+
+def init(cuda_requested=False):
+    """Initialise Warp once; the missing-driver line is shown only if ``cuda_requested``."""
     global _initialised
     if not _initialised:
-        wp.init()
+        if cuda_requested or os.environ.get("THERMOFLEX_WARP_VERBOSE", "") not in ("", "0"):
+            wp.init()
+        else:
+            _init_without_driver_warning()
         _initialised = True
 
 
 def resolve_device(device=None) -> str:
     """Normalise a device name ("cpu", "cuda", "cuda:N"); raise ValueError if unavailable."""
-    init()
     name = "cpu" if device in (None, "") else str(device)
+    init(cuda_requested=name.startswith("cuda"))
     if name == "cuda":
         name = "cuda:0"
     if name != "cpu" and not name.startswith("cuda:"):
