@@ -89,7 +89,7 @@ def test_divergence_stops_with_a_message_and_keeps_the_record(tmp_path):
     assert s["completed"] is False and "did not converge" in s["failure"]
 
 
-from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+from hypothesis import HealthCheck, example, given, settings, strategies as st  # noqa: E402
 
 from thermoflex_warp.config.case import SECTIONS, MaterialSection, PlateSection  # noqa: E402
 
@@ -97,14 +97,19 @@ CLI_KEYS = ([f"{s}.{k}" for s, cls in SECTIONS.items() for k in cls.__dataclass_
             + [f"plate.0.{k}" for k in PlateSection.__dataclass_fields__]
             + [f"materials.aluminium.{k}" for k in MaterialSection.__dataclass_fields__] + ["orbit.nonsense", "plate.3.length"])
 TEXT = st.one_of(st.text(max_size=12), st.floats().map(repr), st.integers().map(str), st.sampled_from(
-    ["true", "[1, 2]", "[0.0, 0.0, 0.0]", '"x"', "[[1, 0], [0, 1]]", "-1", "1e400", "nan", "[]", "{a = 1}"]))
+    ["true", "[1, 2]", "[0.0, 0.0, 0.0]", '"x"', "[[1, 0], [0, 1]]", "-1", "1e400", "nan", "[]", "{a = 1}",
+     "inf", "-inf", "1e300", "-1e300", "1e-300", "0", str(10 ** 30), "1.3407807929942597e+154", "x" * 5000,
+     "[8,", '"x']))
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(key=st.sampled_from(CLI_KEYS), text=TEXT)
+@example(key="plate.0.length", text="1.3407807929942597e+154")     # OverflowError in the dt check (issue 14)
+@example(key="plate.0.mesh", text="[8,")
 def test_any_override_is_valid_or_exit_2_never_a_traceback(capsys, key, text):
     """Every section's keys with arbitrary command-line text: `thermoflex check` accepts the case or
-    refuses it with exit status 2 and a message naming the key; it never raises."""
+    refuses it with exit status 2 and a message naming the key; it never raises.  The examples
+    the issue found run every time; the rest are derandomized in CI (tests/conftest.py)."""
     rc = main(["check", "--set", f"{key}={text}"])
     err = capsys.readouterr().err
     assert rc in (0, 2)

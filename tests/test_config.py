@@ -469,14 +469,21 @@ KNOWN_KEYS = (["name", "description", "plate", "materials", "materials.aluminium
               + [f"{s}.{k}" for s, cls in SECTIONS.items() for k in cls.__dataclass_fields__]
               + [f"plate.0.{k}" for k in PlateSection.__dataclass_fields__]
               + [f"materials.aluminium.{k}" for k in MaterialSection.__dataclass_fields__])
+EXTREMES = st.sampled_from([math.nan, math.inf, -math.inf, 1e300, -1e300, 1e-300, 0, -0.0, 10 ** 30,
+                            -10 ** 30, 1.3407807929942597e+154, "x" * 5000, [1e300] * 3, [1e-300] * 3,
+                            [[1e300, 0, 0], [0, 1e300, 0], [0, 0, 1e300]], [4096, 4096]])
 GARBAGE = st.one_of(st.text(), st.floats(), st.integers(), st.booleans(), st.lists(st.floats()),
                     st.lists(st.integers(), max_size=5),
-                    st.lists(st.lists(st.floats(), max_size=4), max_size=4))
+                    st.lists(st.lists(st.floats(), max_size=4), max_size=4), EXTREMES)
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(key=st.sampled_from(KNOWN_KEYS), value=GARBAGE)
 def test_garbage_values_load_or_raise_case_error(key, value):
+    """Any value (numeric extremes included) at any key: a valid case that round-trips, or a
+    CaseError naming a key; a valid case's time-step check and cost estimate end in a CaseError
+    or pass (no OverflowError: plate.0.length = 1.34e154 overflowed the dt check, issue 14)."""
+    from thermoflex_warp.config.budget import check_budget, estimate
     base = load_case(BUNDLED)
     try:
         c = base.override({key: value})
@@ -485,3 +492,8 @@ def test_garbage_values_load_or_raise_case_error(key, value):
     else:
         assert isinstance(c, Case)
         assert Case.from_dict(c.to_dict(), name=c.name) == c
+        try:
+            check_time_step(c)
+            check_budget(estimate(c, "coupled", c.solver.t_end))
+        except CaseError as e:
+            assert e.key and str(e)
