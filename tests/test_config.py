@@ -48,7 +48,7 @@ DEFAULTS = {
     "structure": dict(geometric_stiffening=True, modes=0),
     "damping": dict(rayleigh_mass=0.0, rayleigh_stiffness=0.0),
     "solver": dict(dt=0.05, t_end=600.0, thermal_dt=None, thermal_t_end=None, rho_inf=0.6, tolerance=1e-8,
-                   max_iterations=30, device="cpu", linear_solver="direct"),
+                   max_iterations=30, device="cpu", linear_solver="direct", allow_large=False),
     "output": dict(every=1, fields=False, checkpoint_every=0),
 }
 PLATE_DEFAULTS = dict(root=(0.5, 0.0, 0.0), span_axis=(1.0, 0.0, 0.0),
@@ -225,21 +225,22 @@ BAD = [
     ("orbit.phase_deg", math.inf, "not a finite number"),
     ("orbit.phase_deg", math.nan, "not a finite number"),
     ("orbit.phase_deg", 10 ** 400, "not a finite number"),
-    ("orbit.earth_radius", 0, "> 0 [m]"), ("orbit.shadow", "soft", '"conical", "cylindrical"'),
+    ("orbit.earth_radius", 0, "[1e6, 1e8] [m]"), ("orbit.earth_radius", 1, "[1e6, 1e8] [m]"), ("orbit.shadow", "soft", '"conical", "cylindrical"'),
     ("orbit.shadow", 1, "expected a string"),
-    ("environment.solar_flux", -1, ">= 0 [W/m^2]"), ("environment.albedo", 1.5, "[0, 1]"),
-    ("environment.earth_ir", -1.0, ">= 0 [W/m^2]"),
+    ("environment.solar_flux", -1, "[0, 1e5] [W/m^2]"),
+    ("environment.solar_flux", 1e300, "out of range, allowed: [0, 1e5] [W/m^2]"), ("environment.albedo", 1.5, "[0, 1]"),
+    ("environment.earth_ir", -1.0, "[0, 1e5] [W/m^2]"),
     ("environment.fluxes", ["solar", "solar"], "duplicate"),
     ("environment.fluxes", ["sun"], "unknown flux"),
     ("environment.fluxes", "solar", "expected a list"),
-    ("hub.mass", 0, "> 0 [kg]"),
+    ("hub.mass", 0, "[1e-3, 1e12] [kg]"),
     ("hub.inertia", [[1, 0, 0], [0, 1, 0]], "3x3"),
     ("hub.inertia", [1.0, 2.0, 3.0], "3x3"),
     ("hub.inertia", [[400, 1, 0], [0, 400, 0], [0, 0, 300]], "symmetric"),
     ("hub.inertia", [[1, 0, 0], [0, -1, 0], [0, 0, 1]], "positive definite"),
     ("hub.inertia", [[1, 0, 0], [0, 1, 0], [0, 0, 3]], "triangle"),
-    ("hub.size", [1, 1], "3 numbers"), ("hub.size", [1, 0, 1], "> 0 [m]"),
-    ("hub.temperature", 0, "> 0 [K]"),
+    ("hub.size", [1, 1], "3 numbers"), ("hub.size", [1, 0, 1], "(0, 1000] [m]"),
+    ("hub.temperature", 0, "[1, 5000] [K]"),
     ("attitude.mode", "drift", '"free", "prescribed", "controlled"'),
     ("attitude.initial", "moon", "quaternion"),
     ("attitude.initial", [0, 0, 0, 2], "not a unit quaternion"),
@@ -249,12 +250,12 @@ BAD = [
     ("attitude.profile", "tumble", "spin-up"),
     ("attitude.spin_axis", [0, 0, 0], "zero vector"),
     ("attitude.spin_axis", [0, 2, 0], "not a unit vector (|v| = 2)"),
-    ("attitude.spin_rate", math.nan, "finite"), ("attitude.spin_time", 0, "> 0 [s]"),
-    ("attitude.target", 5, "quaternion"), ("attitude.kp", -1, ">= 0 [N m/rad]"),
-    ("attitude.kd", -1, ">= 0 [N m s/rad]"),
-    ("plate.0.length", 0, "> 0 [m]"), ("plate.0.width", -1, "> 0 [m]"),
-    ("plate.0.thickness", -0.001, "out of range, allowed: > 0 [m]"),
-    ("plate.0.thickness", 1.5, "min(length, width)"),
+    ("attitude.spin_rate", math.nan, "finite"), ("attitude.spin_time", 0, "[1e-3, 1e7] [s]"),
+    ("attitude.target", 5, "quaternion"), ("attitude.kp", -1, "[0, 1e9] [N m/rad]"),
+    ("attitude.kd", -1, "[0, 1e9] [N m s/rad]"),
+    ("plate.0.length", 0, "[1e-3, 1000] [m]"), ("plate.0.width", -1, "[1e-3, 1000] [m]"),
+    ("plate.0.thickness", -0.001, "out of range, allowed: [1e-6, 1] [m]"),
+    ("plate.0.thickness", 1.0, "min(length, width)"),
     ("plate.0.root", [0, 0], "3 numbers"),
     ("plate.0.span_axis", [1, 1, 0], "not a unit vector"),
     ("plate.0.span_axis", [1.001, 0, 0], "not a unit vector"),
@@ -270,30 +271,31 @@ BAD = [
     ("plate.0.bottom_emissivity", "x", "expected a number"),
     ("plate.0.electrical_efficiency", 1.0, "[0, 1)"),
     ("plate.0.cell_face", "side", '"top", "bottom"'),
-    ("plate.0.root_conductance", -1, ">= 0 [W/(m K)]"),
-    ("materials.aluminium.density", 0, "> 0 [kg/m^3]"),
-    ("materials.aluminium.youngs_modulus", -1, "> 0 [Pa]"),
+    ("plate.0.root_conductance", -1, "[0, 1e6] [W/(m K)]"),
+    ("materials.aluminium.density", 0, "[0.01, 1e5] [kg/m^3]"),
+    ("materials.aluminium.youngs_modulus", -1, "[1000, 1e13] [Pa]"),
     ("materials.aluminium.poisson_ratio", 0.5, "(-1, 0.5)"),
     ("materials.aluminium.poisson_ratio", -1, "(-1, 0.5)"),
     ("materials.aluminium.expansion", 1e-2, "1e-3 [1/K]"),
-    ("materials.aluminium.conductivity", 0, "> 0 [W/(m K)]"),
-    ("materials.aluminium.conductivity_z", 0, "> 0 [W/(m K)]"),
-    ("materials.aluminium.specific_heat", 0, "> 0 [J/(kg K)]"),
-    ("materials.aluminium.reference_temperature", 0, "> 0 [K]"),
-    ("thermal.initial_temperature", 0, "> 0 [K]"),
+    ("materials.aluminium.conductivity", 0, "[1e-6, 1e9] [W/(m K)]"),
+    ("materials.aluminium.conductivity_z", 0, "[1e-6, 1e9] [W/(m K)]"),
+    ("materials.aluminium.specific_heat", 0, "[1, 1e5] [J/(kg K)]"),
+    ("materials.aluminium.reference_temperature", 0, "[1, 5000] [K]"),
+    ("thermal.initial_temperature", 0, "[1, 5000] [K]"),
+    ("thermal.initial_temperature", 1e300, "[1, 5000] [K]"),
     ("coupling.model", "strong", '"full", "rigid-thermal", "uncoupled"'),
     ("structure.geometric_stiffening", 1, "expected true or false"),
-    ("structure.modes", -1, ">= 0"), ("structure.modes", 2.0, "expected an integer"),
-    ("damping.rayleigh_mass", -1, ">= 0 [1/s]"), ("damping.rayleigh_stiffness", -1, ">= 0 [s]"),
-    ("solver.dt", 0, "> 0 [s]"), ("solver.dt", False, "expected a number"),
-    ("solver.t_end", 0, "> 0 [s]"), ("solver.thermal_dt", 0, "> 0 [s]"),
-    ("solver.rho_inf", 1.5, "[0, 1]"), ("solver.tolerance", 1, "(0, 1)"),
-    ("solver.tolerance", 0, "(0, 1)"), ("solver.max_iterations", 0, ">= 1"),
+    ("structure.modes", -1, "0..1000"), ("structure.modes", 2.0, "expected an integer"),
+    ("damping.rayleigh_mass", -1, "[0, 1000] [1/s]"), ("damping.rayleigh_stiffness", -1, "[0, 100] [s]"),
+    ("solver.dt", 0, "[1e-6, 1e5] [s]"), ("solver.dt", 1e-300, "[1e-6, 1e5] [s]"), ("solver.dt", False, "expected a number"),
+    ("solver.t_end", 0, "(0, 1e9] [s]"), ("solver.thermal_dt", 0, "[1e-6, 1e5] [s]"),
+    ("solver.rho_inf", 1.5, "[0, 1]"), ("solver.tolerance", 1, "[1e-16, 1)"),
+    ("solver.tolerance", 0, "[1e-16, 1)"), ("solver.max_iterations", 0, "1..1000"),
     ("solver.max_iterations", 30.0, "expected an integer"),
     ("solver.device", "gpu", '"cuda:N"'), ("solver.device", "cuda:x", "not a device"),
     ("solver.linear_solver", "cg", '"direct", "krylov"'),
-    ("output.every", 0, ">= 1"), ("output.fields", "yes", "true or false"),
-    ("output.checkpoint_every", -1, ">= 0"),
+    ("output.every", 0, "1..1e9"), ("output.fields", "yes", "true or false"),
+    ("output.checkpoint_every", -1, "0..1e9"),
     ("orbit", 5, "expected a table"), ("plate", {"length": 1.0}, "array of tables"),
     ("plate", [], "no plate"), ("materials", 3, "expected a table"),
 ]
@@ -314,8 +316,8 @@ def test_refusal_names_the_key(case, key, value, text):
 def test_error_message_format(case):
     with pytest.raises(CaseError) as e:
         case.override({"plate.0.thickness": -0.001})
-    assert str(e.value) == "plate.0.thickness = -0.001: out of range, allowed: > 0 [m]"
-    assert e.value.value == -0.001 and e.value.allowed == "> 0 [m]"
+    assert str(e.value) == "plate.0.thickness = -0.001: out of range, allowed: [1e-6, 1] [m]"
+    assert e.value.value == -0.001 and e.value.allowed == "[1e-6, 1] [m]"
     assert isinstance(e.value, ValueError)
     again = pickle.loads(pickle.dumps(e.value))
     assert str(again) == str(e.value) and again.key == e.value.key
@@ -422,7 +424,7 @@ def test_case_to_toml_roundtrip(case, minimal, tmp_path):
         "description": 'quote " back \\ tab\t newline\n unicode \u00fc \u2603 ctrl \x01',
         "attitude.initial": [0.0, 0.0, 0.7071067811865476, 0.7071067811865476],
         "attitude.angular_velocity": [1e-3, -2.5e-17, 0.0],
-        "plate.0.thickness": 1e-5, "orbit.phase_deg": -0.0, "solver.thermal_dt": 1e300,
+        "plate.0.thickness": 1e-5, "orbit.phase_deg": -0.0, "solver.thermal_dt": 12345.678901234567,
         "environment.fluxes": [], "materials.cfrp-2": dict(case.raw["materials"]["aluminium"]),
     })
     _roundtrip(odd, tmp_path)
@@ -467,14 +469,21 @@ KNOWN_KEYS = (["name", "description", "plate", "materials", "materials.aluminium
               + [f"{s}.{k}" for s, cls in SECTIONS.items() for k in cls.__dataclass_fields__]
               + [f"plate.0.{k}" for k in PlateSection.__dataclass_fields__]
               + [f"materials.aluminium.{k}" for k in MaterialSection.__dataclass_fields__])
+EXTREMES = st.sampled_from([math.nan, math.inf, -math.inf, 1e300, -1e300, 1e-300, 0, -0.0, 10 ** 30,
+                            -10 ** 30, 1.3407807929942597e+154, "x" * 5000, [1e300] * 3, [1e-300] * 3,
+                            [[1e300, 0, 0], [0, 1e300, 0], [0, 0, 1e300]], [4096, 4096]])
 GARBAGE = st.one_of(st.text(), st.floats(), st.integers(), st.booleans(), st.lists(st.floats()),
                     st.lists(st.integers(), max_size=5),
-                    st.lists(st.lists(st.floats(), max_size=4), max_size=4))
+                    st.lists(st.lists(st.floats(), max_size=4), max_size=4), EXTREMES)
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(key=st.sampled_from(KNOWN_KEYS), value=GARBAGE)
 def test_garbage_values_load_or_raise_case_error(key, value):
+    """Any value (numeric extremes included) at any key: a valid case that round-trips, or a
+    CaseError naming a key; a valid case's time-step check and cost estimate end in a CaseError
+    or pass (no OverflowError: plate.0.length = 1.34e154 overflowed the dt check, issue 14)."""
+    from thermoflex_warp.config.budget import check_budget, estimate
     base = load_case(BUNDLED)
     try:
         c = base.override({key: value})
@@ -483,3 +492,8 @@ def test_garbage_values_load_or_raise_case_error(key, value):
     else:
         assert isinstance(c, Case)
         assert Case.from_dict(c.to_dict(), name=c.name) == c
+        try:
+            check_time_step(c)
+            check_budget(estimate(c, "coupled", c.solver.t_end))
+        except CaseError as e:
+            assert e.key and str(e)
