@@ -60,6 +60,9 @@ def build_parser():
     sw.add_argument("--scheduler", default=None, metavar="ADDRESS", help="an existing Dask scheduler (tcp:// or tls://)")
     sw.add_argument("--output", "-o", default=None, metavar="DIR", help="default thermoflex-out/<case>-sweep")
     sw.add_argument("--t-end", type=float, default=None, metavar="S")
+    sw.add_argument("--overwrite", action="store_true",
+                    help="recompute the points whose folder holds results made with other settings "
+                         "(default: refuse the sweep, naming them)")
     g2 = sw.add_mutually_exclusive_group()
     g2.add_argument("--thermal-only", action="store_true")
     g2.add_argument("--mechanical-only", action="store_true")
@@ -187,22 +190,24 @@ def cmd_stability(args):
 def cmd_sweep(args):
     from .config.case import parse_param
     from .errors import CaseError
-    from .sweeps import sweep
+    from .sweeps import SweepError, check_t_end, sweep
     if not args.param:
         raise CaseError("--param", None, "at least one --param KEY=V1,V2,...")
     if args.workers is not None and args.workers < 1:
         raise CaseError("--workers", args.workers, ">= 1")
     if args.gpus < 0:
         raise CaseError("--gpus", args.gpus, ">= 0")
+    t_end = check_t_end(args.t_end, "--t-end")
     case = _load(args.case, args.sets)
     params = dict(parse_param(p) for p in args.param)
-    from .sweeps import expand
-    for point in expand(params):          # refuse a bad point before any worker starts
-        case.override(point)
     kind = "thermal-only" if args.thermal_only else ("mechanical-only" if args.mechanical_only else "coupled")
     out = Path(args.output) if args.output else Path("thermoflex-out") / f"{case.name}-sweep"
-    rows = sweep(case, params, scheduler=args.scheduler, workers=args.workers, gpus=args.gpus, output=out,
-                 kind=kind, t_end=args.t_end, progress=sys.stderr.isatty())
+    try:   # sweep() validates every point and refuses stale results before any worker starts
+        rows = sweep(case, params, scheduler=args.scheduler, workers=args.workers, gpus=args.gpus, output=out,
+                     kind=kind, t_end=t_end, progress=sys.stderr.isatty(), overwrite=args.overwrite)
+    except SweepError as exc:
+        print(f"thermoflex: sweep refused: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     print(f"{case.name}: {len(rows)} cases ({sum(r['skipped'] for r in rows)} already done) -> "
           f"{out / 'sweep.csv'}, {out / 'sweep.json'}, {out / 'sweep.png'}")
     return 0
