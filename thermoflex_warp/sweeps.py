@@ -55,7 +55,6 @@ def expand(params):
     keys = list(params)
     for k in keys:
         if not isinstance(params[k], (list, tuple)) or not params[k]:
-            from .errors import CaseError
             raise CaseError(k, params[k], "a non-empty list of values")
     return [dict(zip(keys, combo)) for combo in itertools.product(*(params[k] for k in keys))]
 
