@@ -94,34 +94,53 @@ def _load(case_arg, sets):
 
 
 def cmd_run(args):
+    from .io.lock import check_output_dir, output_lock
     from .simulation import Simulation
     if args.resume:
         return cmd_resume(args)
     case = _load(args.case, args.sets)
     thermal_only = args.thermal_only
     out = Path(args.output) if args.output else Path("thermoflex-out") / case.name
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        sim = Simulation(case, device=args.device, coupling=args.coupling, thermal_only=thermal_only,
-                         mechanical_only=args.mechanical_only)
-    for w in caught:
-        print(f"thermoflex: warning: {w.message}", file=sys.stderr)
-    return _run_and_save(sim, case, out, args)
+    check_output_dir(out, "--output")           # a bad folder is refused before anything is built
+    with output_lock(out, "--output"):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            sim = Simulation(case, device=args.device, coupling=args.coupling, thermal_only=thermal_only,
+                             mechanical_only=args.mechanical_only)
+        for w in caught:
+            print(f"thermoflex: warning: {w.message}", file=sys.stderr)
+        return _run_and_save(sim, case, out, args)
 
 
 def cmd_resume(args):
     from .errors import CaseError
+    from .io.lock import output_lock
     from .simulation import Simulation
     if args.case or args.sets or args.thermal_only or args.mechanical_only or args.coupling:
         raise CaseError("--resume", args.resume, "no CASE, --set, --coupling or run kind: the case is read back from DIR")
-    sim = Simulation.resume(args.resume, device=args.device)
-    print(f"thermoflex: resuming {sim.case.name} ({sim.kind}) at t = {sim.t:.6g} s, step {sim.state.step}",
-          file=sys.stderr)
-    return _run_and_save(sim, sim.case, Path(args.resume), args)
+    out = Path(args.resume)
+    if not out.is_dir():
+        raise CaseError("--resume", args.resume, "not a folder", "the output folder of an earlier run")
+    with output_lock(out, "--resume"):
+        sim = Simulation.resume(out, device=args.device)
+        if sim.complete and (args.t_end is None or args.t_end <= sim.t_end):
+            print(f"thermoflex: {out} holds a completed run of {sim.case.name} ({sim.kind}) to t = {sim.t_end:.6g} s: "
+                  f"nothing to do (give --t-end S > {sim.t_end:.6g} to extend it)", file=sys.stderr)
+            return 0
+        if sim.complete and sim.state.step == 0:
+            raise CaseError("--t-end", args.t_end, f"{out} holds a completed run that kept no final state "
+                            "([output] checkpoint_every = 0), so it cannot be extended",
+                            detail=f"{out} holds a completed run that kept no final state ([output] "
+                            "checkpoint_every = 0), so it cannot be extended; run it again with the new --t-end "
+                            "without --resume")
+        print(f"thermoflex: resuming {sim.case.name} ({sim.kind}) at t = {sim.t:.6g} s, step {sim.state.step}",
+              file=sys.stderr)
+        return _run_and_save(sim, sim.case, out, args)
 
 
 def _run_and_save(sim, case, out, args):
     from .errors import ConvergenceError
+    keep_state = int(case.output.checkpoint_every) > 0     # the final state, so that --t-end can extend the run
     try:
         res = sim.run(t_end=args.t_end, progress=not args.no_progress, checkpoint_dir=out)
     except ConvergenceError as exc:
@@ -133,7 +152,7 @@ def _run_and_save(sim, case, out, args):
         else:
             print(f"thermoflex: run stopped: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
-    res.save(out)
+    res.save(out, state=sim.state if keep_state else None)
     pk = res.peaks()
     print(f"{case.name} ({_run_label(res.meta)}): {res.meta['steps']} steps to t = {res.meta['t_end_s']:.1f} s on {res.meta['device']} "
           f"in {res.meta['wall_time_s']:.1f} s (Newton iterations: {res.meta['newton_iterations_total']})")

@@ -10,13 +10,16 @@ plates and T0/T1 fields, one staggered iteration converged inside each step); th
 mechanical-only (the structure with thermal loads off).
 """
 import time
+from contextlib import ExitStack
 
 import numpy as np
 import warp as wp
 
 from .config import case_to_toml, load_case
 from .errors import CaseError, ConvergenceError
-from .io.checkpoint import read_checkpoint, write_checkpoint
+from .io.checkpoint import read_checkpoint, refuse, write_checkpoint
+from .io.lock import output_lock
+from .io.rounds import begin, tidy
 from .io.progress import Progress
 from .io.results import Results, versions
 from .model import build_model
@@ -73,6 +76,9 @@ class Simulation:
         #: Newton iterations of the last step
         self.last_iterations = 0
         self._t_end = None          # where a resumed run ends unless told otherwise
+        #: True for a Simulation resumed from a folder whose run was completed (nothing left to do
+        #: unless run() is given a later t_end)
+        self.complete = False
 
     # -------------------------------------------------------------- what the run is
     @property
@@ -91,6 +97,11 @@ class Simulation:
     def dt(self) -> float:
         """[s] the step of the run (``solver.thermal_dt`` in thermal-only runs where given)."""
         return self.model.dt
+
+    @property
+    def t_end(self):
+        """[s] where :meth:`run` ends when given no t_end: a resumed run's end time (None: the case's)."""
+        return self._t_end
 
     @property
     def warnings(self) -> list:
@@ -158,10 +169,12 @@ class Simulation:
     def run(self, t_end=None, progress=True, checkpoint_dir=None) -> Results:
         """Integrate from the current time to ``t_end`` [s] (default ``solver.t_end``).
 
-        With ``checkpoint_dir`` and ``[output] checkpoint_every = N > 0``, every N steps the
-        records so far and the state go to ``checkpoint_dir`` (io/checkpoint.py), each file written
-        atomically (write, then rename): a run killed at any moment leaves complete files.  The
-        returned Results hold every record since t = 0, including those of the run this one resumed."""
+        ``checkpoint_dir`` is checked writable and locked for the run (io/lock.py: CaseError if it
+        cannot be written or another run holds it) before the first step; with ``[output]
+        checkpoint_every = N > 0`` every N steps the records so far and the state go there as one
+        round committed by its manifest (io/checkpoint.py, io/rounds.py): a run killed at any
+        moment leaves the previous round or the new one, whole.  The returned Results hold every
+        record since t = 0, including those of the run this one resumed."""
         if t_end is None:
             t_end = self._t_end
         if t_end is None:
@@ -172,7 +185,12 @@ class Simulation:
             raise CaseError("solver.t_end", t_end, f"> {self.t} s (the current time)")
         wall0 = time.perf_counter()
         model, rec = self.model, self.recorder
-        with wp.ScopedDevice(model.device):
+        with ExitStack() as held, wp.ScopedDevice(model.device):
+            if checkpoint_dir is not None:      # checked, locked and tidied before the first step
+                held.enter_context(output_lock(checkpoint_dir, key="checkpoint_dir"))
+                tidy(checkpoint_dir)
+                if not len(rec):
+                    begin(checkpoint_dir)       # an older run's files there are no longer a round
             cyl = self.case.orbit.shadow == "cylindrical" and self.kind != "mechanical-only"
             grid = time_grid(self.t, t_end, self.dt, model.orbit.shadow_crossings(self.t, t_end) if cyl else ())
             if not len(rec):
@@ -215,15 +233,34 @@ class Simulation:
 
     @classmethod
     def resume(cls, directory, device=None) -> "Simulation":
-        """A Simulation continuing from ``directory``'s last checkpoint: its case, state, records and
-        end time (``run()`` then ends where the interrupted run would have)."""
-        case_path, state, partial = read_checkpoint(directory)
+        """A Simulation continuing from ``directory``'s committed round (io/rounds.py): its case,
+        state, records and end time (``run()`` then ends where the interrupted run would have).
+        A folder that cannot be resumed (no committed round, a file damaged or edited, a state
+        that does not fit the case) raises CaseError("--resume") saying what is wrong.  From a
+        completed run: ``sim.complete`` is True, and ``run(t_end)`` with a later t_end extends it
+        from its final state (kept where ``[output] checkpoint_every > 0``)."""
+        case_path, state, partial, manifest = read_checkpoint(directory, need_state=False)
         meta = partial.meta
+        complete = bool(meta.get("completed")) and (manifest is None or bool(manifest.get("final")))
+        if "failure" in meta:
+            raise refuse(directory, f"the run stopped with a failure ({meta['failure']})")
+        if state is None and not complete:
+            raise refuse(directory, "the committed round has no checkpoint.npz")
+        try:
+            case = load_case(str(case_path))
+        except CaseError as exc:
+            raise refuse(directory, f"case.toml is not a valid case ({exc})") from None
         kind = meta.get("run_kind", "coupled")
-        sim = cls(load_case(str(case_path)), device=device or meta.get("device"), coupling=meta.get("coupling"),
+        sim = cls(case, device=device or meta.get("device"), coupling=meta.get("coupling"),
                   thermal_only=kind == "thermal-only", mechanical_only=kind == "mechanical-only")
-        sim.state = state
-        sim.recorder.load(partial.arrays, upto=state.t)
+        try:
+            if state is not None:
+                sim.state = state
+            sim.recorder.load(partial.arrays, upto=sim.t if state is not None else None)
+        except (ValueError, KeyError, IndexError) as exc:
+            raise refuse(directory, f"the saved state or records do not fit case.toml's model ({exc}): the case "
+                         "was edited or the files are of different runs") from None
         sim.iterations = (int(meta.get("newton_iterations_total", 0)), int(meta.get("newton_iterations_max", 0)))
         sim._t_end = meta.get("t_end_s")
+        sim.complete = complete
         return sim

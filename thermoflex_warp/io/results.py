@@ -1,12 +1,13 @@
 """Run results: arrays named so that a user never needs the source, and their files.
 
 ``DIR/results.npz`` (arrays below), ``DIR/summary.json`` (case, versions, device, wall
-time, conventions, units, peaks), ``DIR/summary.png`` and ``DIR/case.toml``.  Files are
-written to a temporary name and renamed (io/atomic.py), so a crash leaves the previous file or
-the new one, never a torn file.
+time, conventions, units, peaks), ``DIR/summary.png`` and ``DIR/case.toml``, written as one
+round committed by ``DIR/manifest.json`` (io/rounds.py): a reader sees the previous round or
+the new one, whole, whatever moment a crash came.
 """
 import json
 import platform
+import zipfile
 from pathlib import Path
 
 from dataclasses import dataclass
@@ -15,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from .atomic import atomic_savez, atomic_write_bytes
+from .rounds import IncompleteRunError, committed_files, write_round
 
 THERMAL = ("coupled", "thermal-only")          # run kinds with temperatures and fluxes
 MECHANICAL = ("coupled", "mechanical-only")     # run kinds with a flexible structure
@@ -206,35 +208,53 @@ class Results:
                        else {"shape": str(v.shape)} for k, v in self.arrays.items() for r in [rows[k]]}
         return jsonable(s)
 
-    def save(self, directory, figure=True) -> Path:
-        """Write results.npz, summary.json (and summary.png) into ``directory``; returns it."""
+    def save(self, directory, figure=True, state=None, final=True) -> Path:
+        """Write one round into ``directory`` (io/rounds.py): results.npz, summary.json, case.toml
+        and, given ``state``, checkpoint.npz (``state.save``), then the manifest naming them
+        (``final``: the run's last round, not a checkpoint).  With ``figure``: summary.png (and
+        fields.xdmf where the fields were recorded).  Returns the folder."""
         d = Path(directory)
-        d.mkdir(parents=True, exist_ok=True)
-        atomic_savez(d / "results.npz", self.arrays)
-        atomic_write_bytes(d / "summary.json", json.dumps(self.summary(), indent=2).encode())
+        summary = json.dumps(self.summary(), indent=2).encode()
+        writers = [("results.npz", lambda p: atomic_savez(p, self.arrays)),
+                   ("summary.json", lambda p: atomic_write_bytes(p, summary))]
         if self.case_toml is not None:
-            atomic_write_bytes(d / "case.toml", self.case_toml.encode())
+            writers.append(("case.toml", lambda p: atomic_write_bytes(p, self.case_toml.encode())))
+        if state is not None:
+            writers.append(("checkpoint.npz", state.save))
+        views = []
         if figure:
             from .plotting import summary_figure
-            summary_figure(self, d / "summary.png")
+            views.append(("summary.png", lambda p: summary_figure(self, p)))
             if any(k.startswith("mesh_nodes_plate") for k in self.arrays):
-                from .fields import write_xdmf
-                if write_xdmf(self, d / "fields.xdmf") is None:
-                    import warnings
-                    warnings.warn("output.fields: meshio is not installed, so no fields.xdmf "
-                                  "(pip install 'thermoflex-warp[paraview]'); the fields are in results.npz")
+                views.append(("fields.xdmf", self._write_fields))
+        t = self.arrays.get("time")
+        info = {"final": bool(final), "completed": bool(self.meta.get("completed", final)),
+                "t": float(t[-1]) if t is not None and t.size else 0.0, "step": int(self.meta.get("steps", 0)),
+                "records": int(t.size) if t is not None else 0}
+        write_round(d, writers, info, views)
         return d
+
+    def _write_fields(self, path):
+        from .fields import write_xdmf
+        if write_xdmf(self, path) is None:
+            import warnings
+            warnings.warn("output.fields: meshio is not installed, so no fields.xdmf "
+                          "(pip install 'thermoflex-warp[paraview]'); the fields are in results.npz")
 
 
 def load_results(directory) -> Results:
-    """Read a results directory written by :meth:`Results.save`."""
+    """Read the committed round of a results directory written by :meth:`Results.save` (only the
+    files its manifest names, each checked against its size and hash); IncompleteRunError where
+    there is none or it does not load."""
     d = Path(directory)
-    with np.load(d / "results.npz") as z:
-        arrays = {k: z[k] for k in z.files}
-    meta = {}
-    if (d / "summary.json").exists():
-        meta = json.loads((d / "summary.json").read_text())
-        for k in ("peaks", "conventions", "arrays"):
-            meta.pop(k, None)
-    case_toml = (d / "case.toml").read_text() if (d / "case.toml").exists() else None
+    files, _ = committed_files(d, require=("results.npz",))
+    try:
+        with np.load(files["results.npz"]) as z:
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(files["summary.json"].read_text()) if "summary.json" in files else {}
+        case_toml = files["case.toml"].read_text() if "case.toml" in files else None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise IncompleteRunError(d, f"the results do not load ({type(exc).__name__}: {exc})") from None
+    for k in ("peaks", "conventions", "arrays"):
+        meta.pop(k, None)
     return Results(arrays, meta, case_toml)
