@@ -24,11 +24,11 @@ _held = {}          # real path of a locked folder -> [file descriptor, depth] (
 def check_output_dir(directory, key="--output") -> Path:
     """Create ``directory`` and prove that files can be written and renamed in it; CaseError(key) if not."""
     d = Path(directory)
-    if d.exists() and not d.is_dir():
-        raise CaseError(key, str(d), "an existing file, not a folder", "a folder to write the run's files into")
     probe = d / f".thermoflex-probe.{os.getpid()}"
     tmp = probe.with_name(probe.name + ".tmp")
     try:
+        if d.exists() and not d.is_dir():
+            raise CaseError(key, str(d), "an existing file, not a folder", "a folder to write the run's files into")
         d.mkdir(parents=True, exist_ok=True)
         with open(tmp, "wb") as f:
             f.write(b"probe")

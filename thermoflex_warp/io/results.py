@@ -229,7 +229,8 @@ class Results:
                 views.append(("fields.xdmf", self._write_fields))
         t = self.arrays.get("time")
         info = {"final": bool(final), "completed": bool(self.meta.get("completed", final)),
-                "t": float(t[-1]) if t is not None and t.size else 0.0, "step": int(self.meta.get("steps", 0)),
+                "t": float(state.t) if state is not None else float(t[-1]) if t is not None and t.size else 0.0,
+                "step": int(state.step) if state is not None else int(self.meta.get("steps", 0)),
                 "records": int(t.size) if t is not None else 0}
         write_round(d, writers, info, views)
         return d
