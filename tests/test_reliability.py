@@ -215,6 +215,41 @@ def test_a_crash_at_any_point_of_a_round_leaves_one_whole_round(tmp_path, monkey
     assert set(seen.values()) == {old["round"], old["round"] + 1}
 
 
+def test_a_reader_beside_a_writer_always_gets_one_whole_round(tmp_path):
+    """load_results while rounds of two different contents are being committed: each read is one
+    round (results.npz's records agree with its summary.json), never a mix and never an error (a
+    round committed during the read is read again)."""
+    import threading
+
+    from thermoflex_warp.io.results import Results
+    d = tmp_path / "run"
+    sim = Simulation(small(**{"output.checkpoint_every": 1}), mechanical_only=True)
+    sim.run(t_end=0.2, progress=False, checkpoint_dir=d)
+    a = sim.results(1.0, partial=True)
+    b = Results({k: v[:3] for k, v in a.arrays.items()}, dict(a.meta, steps=2), a.case_toml)
+    write_checkpoint(d, sim.state, a)
+    stop = threading.Event()
+
+    def writer():
+        while not stop.is_set():
+            for r in (b, a):
+                write_checkpoint(d, sim.state, r)
+
+    first = read_manifest(d)["round"]
+    th = threading.Thread(target=writer)
+    th.start()
+    reads, deadline = 0, time.time() + 20
+    try:
+        while read_manifest(d)["round"] < first + 30 and time.time() < deadline:
+            r = load_results(d)
+            assert r.meta["steps"] == {a["time"].size: 4, 3: 2}[r["time"].size]
+            reads += 1
+    finally:
+        stop.set()
+        th.join()
+    assert reads >= 15 and read_manifest(d)["round"] >= first + 30      # reads during 30 commits
+
+
 def test_stray_temporary_files_of_dead_processes_are_removed_at_the_next_start(tmp_path):
     d = tmp_path / "run"
     Simulation(small(), mechanical_only=True).run(t_end=0.3, progress=False, checkpoint_dir=d)

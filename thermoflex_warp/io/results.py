@@ -5,6 +5,7 @@ time, conventions, units, peaks), ``DIR/summary.png`` and ``DIR/case.toml``, wri
 round committed by ``DIR/manifest.json`` (io/rounds.py): a reader sees the previous round or
 the new one, whole, whatever moment a crash came.
 """
+import io
 import json
 import platform
 import zipfile
@@ -248,13 +249,13 @@ def load_results(directory) -> Results:
     files its manifest names, each checked against its size and hash); IncompleteRunError where
     there is none or it does not load."""
     d = Path(directory)
-    files, _ = committed_files(d, require=("results.npz",))
+    files, _ = committed_files(d, require=("results.npz",), read=True)
     try:
-        with np.load(files["results.npz"]) as z:
+        with np.load(io.BytesIO(files["results.npz"])) as z:
             arrays = {k: z[k] for k in z.files}
-        meta = json.loads(files["summary.json"].read_text()) if "summary.json" in files else {}
-        case_toml = files["case.toml"].read_text() if "case.toml" in files else None
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        meta = json.loads(files["summary.json"].decode()) if "summary.json" in files else {}
+        case_toml = files["case.toml"].decode() if "case.toml" in files else None
+    except (OSError, ValueError, EOFError, UnicodeDecodeError, zipfile.BadZipFile) as exc:
         raise IncompleteRunError(d, f"the results do not load ({type(exc).__name__}: {exc})") from None
     for k in ("peaks", "conventions", "arrays"):
         meta.pop(k, None)

@@ -35,6 +35,7 @@ import hashlib
 import json
 import os
 import re
+import time
 from pathlib import Path
 
 from .atomic import atomic_write_bytes
@@ -136,38 +137,61 @@ def write_round(directory, writers, info, views=()):
     return n
 
 
-def committed_files(directory, require=()):
+def committed_files(directory, require=(), read=False, attempts=20):
     """{contract name: path holding that file of the committed round} of ``directory`` (the staged
     or the contract name, whichever matches the manifest), and the manifest (None: a folder
-    without one, whose files are taken as they are).  IncompleteRunError where a file named in
-    ``require`` is missing or a file of the round disagrees with the manifest."""
+    without one, whose files are taken as they are).  ``read=True``: the files' bytes instead of
+    their paths, checked as read (safe beside a writer: a round committed meanwhile is read
+    again).  IncompleteRunError where a file named in ``require`` is missing or a file of the
+    round disagrees with the manifest."""
     d = Path(directory)
-    m = read_manifest(d)
-    if m is None:
-        out = {name: d / name for name in ROUND_FILES if (d / name).exists()}
-        missing = [name for name in require if name not in out]
-        if missing:
-            raise IncompleteRunError(d, f"no {', '.join(missing)} (not a run folder)")
-        return out, None
-    if not m["files"]:
-        raise IncompleteRunError(d, "a run started here and committed no round yet (stopped before its first "
-                                 "checkpoint)")
-    out = {}
-    for name, want in m["files"].items():
-        for path in (d / name, d / staged_name(name, m.get("round", 0))):
-            try:
-                if path.stat().st_size == want["size"] and digest(path)[1] == want["sha256"]:
-                    out[name] = path
-                    break
-            except OSError:
-                continue
-        else:
-            raise IncompleteRunError(d, f"{name} does not match {MANIFEST} (round {m.get('round')}): the file was "
-                                     "damaged, edited or removed")
+    for attempt in range(attempts):
+        m = read_manifest(d)
+        if m is None:
+            out = {name: d / name for name in ROUND_FILES if (d / name).exists()}
+            missing = [name for name in require if name not in out]
+            if missing:
+                raise IncompleteRunError(d, f"no {', '.join(missing)} (not a run folder)")
+            return ({k: p.read_bytes() for k, p in out.items()} if read else out), None
+        if not m["files"]:
+            raise IncompleteRunError(d, "a run started here and committed no round yet (stopped before its "
+                                     "first checkpoint)")
+        out, bad = {}, None
+        for name, want in m["files"].items():
+            out[name] = _find(d, name, m.get("round", 0), want, read)
+            if out[name] is None:
+                bad = name
+                break
+        if bad is None:
+            break
+        if attempt + 1 < attempts and read_manifest_quiet(d) != m:
+            time.sleep(0.002 * attempt)  # a writer committed a new round while this one was read
+            continue
+        raise IncompleteRunError(d, f"{bad} does not match {MANIFEST} (round {m.get('round')}): the file was "
+                                 "damaged, edited or removed")
     for name in require:
         if name not in out:
             raise IncompleteRunError(d, f"round {m.get('round')} has no {name}")
     return out, m
+
+
+def _find(d, name, n, want, read):
+    """The path (or bytes) of ``name`` of round ``n`` that matches ``want`` (size, sha256), or None.
+    The staged name first: a writer's renames go from it to the contract name, so a file moved
+    while it is looked for is found at the second place."""
+    for path in (d / staged_name(name, n), d / name):
+        try:
+            if path.stat().st_size != want["size"]:
+                continue
+            if read:
+                data = path.read_bytes()
+                if len(data) == want["size"] and hashlib.sha256(data).hexdigest() == want["sha256"]:
+                    return data
+            elif digest(path)[1] == want["sha256"]:
+                return path
+        except OSError:
+            continue
+    return None
 
 
 def is_complete(directory) -> bool:
