@@ -54,7 +54,9 @@ def test_resume_after_kill_9(tmp_path):
     p.wait()
     assert (out / "checkpoint.npz").exists()
     partial = load_results(out)                  # whatever moment the kill came, the files are whole
-    assert partial["time"][-1] < 6.0 and not json.loads((out / "summary.json").read_text())["completed"]
+    assert partial["time"][-1] < 6.0 and not partial.meta["completed"]
+    manifest = json.loads((out / "manifest.json").read_text())     # ... and one round (docs/reliability.md)
+    assert partial["time"].size == manifest["records"] and partial.meta["steps"] == manifest["step"]
     r = subprocess.run([sys.executable, "-m", "thermoflex_warp", "run", "--resume", str(out), "--no-progress"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr

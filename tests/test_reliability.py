@@ -357,13 +357,12 @@ def partial_run(tmp_path_factory):
     return d
 
 
-@pytest.mark.parametrize("manifest", ["with manifest", "manifest refreshed", "no manifest"])
-@pytest.mark.parametrize("what", DAMAGES)
+@pytest.mark.parametrize("what,manifest", [(w, m) for w in DAMAGES for m in ("with manifest", "manifest refreshed",
+                                                                            "no manifest")
+                                            if m == "with manifest" or w not in ("manifest damaged", "nothing committed")])
 def test_resume_of_a_damaged_folder_is_exit_2_saying_what_is_wrong(tmp_path, capsys, partial_run, what, manifest):
     """With the manifest, a damaged file disagrees with it; with the manifest rewritten to match the damage
     (or without one: a folder of an older version) the file's own fault is found: never a traceback."""
-    if manifest != "with manifest" and what in ("manifest damaged", "nothing committed"):
-        pytest.skip("the damage is to the manifest")
     d = tmp_path / "run"
     shutil.copytree(partial_run, d)
     _damage(d, what)
