@@ -36,6 +36,7 @@ from .constants import RUN_KINDS
 from .errors import CaseError
 from .io.atomic import atomic_savefig, atomic_write_bytes
 from .io.results import jsonable
+from .io.rounds import is_complete
 
 #: the file in each point's folder naming what produced its results (written after the point has run)
 KEY_FILE = "sweep-key.json"
@@ -65,12 +66,9 @@ class SweepError(ValueError):
 
 
 def point_complete(directory) -> bool:
-    """Whether ``directory`` holds a complete run: summary.json with ``"completed": true``.  The one
-    place the sweep decides it (to be replaced by io's own test of a complete round)."""
-    try:
-        return json.loads((Path(directory) / "summary.json").read_text()).get("completed") is True
-    except (OSError, ValueError, AttributeError):
-        return False
+    """Whether ``directory`` holds a complete run: a final, completed round whose files all match
+    its manifest (io.rounds.is_complete)."""
+    return is_complete(directory)
 
 
 def check_t_end(t_end, key=None):
