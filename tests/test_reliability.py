@@ -238,9 +238,9 @@ def test_a_reader_beside_a_writer_always_gets_one_whole_round(tmp_path):
     first = read_manifest(d)["round"]
     th = threading.Thread(target=writer)
     th.start()
-    reads, deadline = 0, time.time() + 20
+    reads, deadline = 0, time.time() + 60
     try:
-        while read_manifest(d)["round"] < first + 30 and time.time() < deadline:
+        while (reads < 15 or read_manifest(d)["round"] < first + 30) and time.time() < deadline:
             r = load_results(d)
             assert r.meta["steps"] == {a["time"].size: 4, 3: 2}[r["time"].size]
             reads += 1
@@ -280,19 +280,25 @@ def test_is_complete_and_final_manifest(tmp_path):
 
 @pytest.mark.slow
 def test_kill_9_at_random_moments_of_checkpoint_rounds(tmp_path):
-    """24 kill -9 (THERMOFLEX_KILLS; seed THERMOFLEX_KILL_SEED) at random moments of a run that writes a
-    round every step (most of its time is spent writing): each kill is followed by a restart in the same folder (resume, or a fresh run once
+    """24 kill -9 (THERMOFLEX_KILLS; seed THERMOFLEX_KILL_SEED) at random moments, drawn within the
+    measured length of a whole run, of a run that writes a round every step (most of its time is
+    spent writing): each kill is followed by a restart in the same folder (resume, or a fresh run once
     one has finished); after each kill every reader sees one whole round, and resuming it ends equal
     to the uninterrupted run to 1e-12."""
     warnings.simplefilter("ignore")
     case = small(**{"output.checkpoint_every": 1, "output.fields": True})     # fields: longer writes
     t_end = 2.0
     ref = Simulation(case).run(t_end=t_end, progress=False)     # also loads the kernels before the forks
+    t0 = time.perf_counter()                                      # how long a whole checkpointed run takes here,
+    Simulation(case).run(t_end=t_end, progress=False, checkpoint_dir=tmp_path / "timing")   # so that the kills
+    duration = time.perf_counter() - t0                           # fall inside runs on a fast or a slow machine
     d = tmp_path / "run"
     rng = random.Random(int(os.environ.get("THERMOFLEX_KILL_SEED", 14)))
     n = int(os.environ.get("THERMOFLEX_KILLS", 24))
-    mid_round, finished, fresh = 0, 0, True
-    for i in range(n):
+    kills, mid_round, finished, fresh = 0, 0, 0, True
+    for _ in range(4 * n):
+        if kills >= n:
+            break
         m = rounds.read_manifest_quiet(d) if d.exists() else None
         resume = not fresh and m is not None and bool(m["files"])
         pid = os.fork()
@@ -305,7 +311,7 @@ def test_kill_9_at_random_moments_of_checkpoint_rounds(tmp_path):
                 code = 0
             finally:
                 os._exit(code)
-        time.sleep(rng.uniform(0.02, 0.5))
+        time.sleep(rng.uniform(0.02, 0.9 * duration))
         os.kill(pid, signal.SIGKILL)
         _, status = os.waitpid(pid, 0)
         if os.WIFEXITED(status):
@@ -313,6 +319,7 @@ def test_kill_9_at_random_moments_of_checkpoint_rounds(tmp_path):
             finished += 1
             d_files = []
         else:
+            kills += 1
             d_files = [p.name for p in d.iterdir() if ".tmp" in p.name or ".round-" in p.name] if d.exists() else []
         fresh = os.WIFEXITED(status)                              # a finished run: the next one starts afresh
         mid_round += bool(d_files)
@@ -320,8 +327,10 @@ def test_kill_9_at_random_moments_of_checkpoint_rounds(tmp_path):
         if m is not None:
             res = Simulation.resume(d).run(t_end=t_end, progress=False)
             assert_same(res.arrays, ref.arrays)
-    print(f"kills: {n - finished}, mid-round: {mid_round}, runs finished before the kill: {finished}")
-    assert mid_round >= 3 and n - finished >= 20, (mid_round, finished)
+    print(f"kills: {kills}, mid-round: {mid_round}, runs finished before the kill: {finished}, run {duration:.2f} s")
+    # about a third of the kills land inside a round here; the crash at each rename of a round is
+    # covered deterministically by test_a_crash_at_any_point_of_a_round_leaves_one_whole_round
+    assert kills >= n and mid_round >= 1, (kills, mid_round, finished)
 
 
 # ---------------------------------------------------------------- item 6: damaged resume folders
