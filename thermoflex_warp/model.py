@@ -18,6 +18,7 @@ import numpy as np
 import warp as wp
 
 from .config import check_time_step
+from .config.budget import run_dt
 from .errors import CaseError
 from .constants import RUN_KINDS
 from .environment.attitude import AttitudeModel
@@ -51,7 +52,7 @@ class Model:
         heating_view(self.coupling, np.eye(3), np.eye(3))  # validates the name
         sol = case.solver
         #: [s] the run's step (solver.thermal_dt in thermal-only runs where given)
-        self.dt = float(sol.thermal_dt or sol.dt) if kind == "thermal-only" else float(sol.dt)
+        self.dt = run_dt(case, kind)
         self.orbit = Orbit.from_case(case)
         self.attitude = AttitudeModel(case, self.orbit)
         self.thermal_scheme = FirstOrderAlpha(float(sol.rho_inf))

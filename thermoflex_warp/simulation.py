@@ -16,7 +16,7 @@ import numpy as np
 import warp as wp
 
 from .config import case_to_toml, load_case
-from .config.budget import check_budget, check_end_time, estimate
+from .config.budget import check_budget, check_end_time, default_t_end, estimate
 from .errors import CaseError, ConvergenceError
 from .io.checkpoint import read_checkpoint, refuse, write_checkpoint
 from .io.lock import output_lock
@@ -181,8 +181,7 @@ class Simulation:
         if t_end is None:
             t_end = self._t_end
         if t_end is None:
-            sol = self.case.solver
-            t_end = sol.thermal_t_end if (self.kind == "thermal-only" and sol.thermal_t_end) else sol.t_end
+            t_end = default_t_end(self.case, self.kind)
         t_end = check_end_time(t_end, self.t, self.kind)       # finite, in range, after now
         check_budget(estimate(self.case, self.kind, t_end, t0=self.t))
         wall0 = time.perf_counter()

@@ -30,7 +30,7 @@ import os
 import socket
 from pathlib import Path
 
-from .config.budget import check_end_time
+from .config.budget import check_end_time, default_t_end
 from .config.toml_text import tomllib
 from .constants import RUN_KINDS
 from .errors import CaseError
@@ -83,10 +83,7 @@ def check_t_end(t_end, key=None):
 
 def run_t_end(case, kind, t_end=None):
     """[s] the end time a run of ``kind`` of ``case`` has (``Simulation.run``'s default where None)."""
-    if t_end is not None:
-        return float(t_end)
-    sol = case.solver
-    return float(sol.thermal_t_end if (kind == "thermal-only" and sol.thermal_t_end) else sol.t_end)
+    return float(t_end) if t_end is not None else default_t_end(case, kind)
 
 
 def point_key(case, kind, t_end=None):

@@ -35,6 +35,7 @@ import math
 import os
 from dataclasses import dataclass
 
+from ..constants import RUN_KINDS
 from ..errors import CaseError
 from .schema import END_TIME
 
@@ -50,7 +51,6 @@ RECORD_BYTES = 2 * 1024
 RECORD_BYTES_PER_PLATE = 1024
 FIELD_BYTES_PER_VALUE = 24
 FALLBACK_MEMORY = 8 * 2 ** 30
-_KINDS = ("coupled", "thermal-only", "mechanical-only")
 _OVERRIDE = "set solver.allow_large = true (--set solver.allow_large=true) to run it anyway"
 
 
@@ -158,8 +158,8 @@ def _plate_counts(plate):
 def estimate(case, kind="coupled", t_end=None, t0=0.0, available=None) -> Budget:
     """The cost of a run of ``kind`` of ``case`` from ``t0`` to ``t_end`` [s] (None: the model
     only, no steps or records)."""
-    if kind not in _KINDS:
-        raise CaseError("run kind", kind, "invalid value", ", ".join(_KINDS))
+    if kind not in RUN_KINDS:
+        raise CaseError("run kind", kind, "invalid value", ", ".join(RUN_KINDS))
     thermal = kind != "mechanical-only"
     structural = kind != "thermal-only"
     nT = nS = nnz = field_values = 0
