@@ -8,14 +8,18 @@ else "ci" where the CI environment variable is set, else "dev".
 import os
 
 import pytest
-from hypothesis import settings
 
 from thermoflex_warp.warp_setup import available_devices
 
-settings.register_profile("ci", derandomize=True, database=None, deadline=None, print_blob=True)
-settings.register_profile("dev", deadline=None, print_blob=True)
-HYPOTHESIS_PROFILE = os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") else "dev")
-settings.load_profile(HYPOTHESIS_PROFILE)
+try:                       # a machine without hypothesis (the GPU machine) still runs the device tests
+    from hypothesis import settings
+except ImportError:        # pragma: no cover
+    settings = None
+if settings is not None:
+    settings.register_profile("ci", derandomize=True, database=None, deadline=None, print_blob=True)
+    settings.register_profile("dev", deadline=None, print_blob=True)
+    HYPOTHESIS_PROFILE = os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") else "dev")
+    settings.load_profile(HYPOTHESIS_PROFILE)
 
 DEVICES = available_devices()
 HAS_CUDA = any(d.startswith("cuda") for d in DEVICES)
