@@ -24,6 +24,16 @@ def test_time_grid_lands_on_events():
     assert 35.0 in g and 70.2 in g and 70.0 not in g and g[-1] == 100.0 and np.all(np.diff(g) > 0)
 
 
+@pytest.mark.parametrize("event", [3.02, 2.98, 3.5, 3.98])
+def test_time_grid_resumed_at_an_event_goes_on_as_the_uninterrupted_grid(event):
+    """A checkpoint at an event time (a shadow crossing that moved a grid point, or one inserted
+    between two): the grid of the resumed run is the rest of the uninterrupted grid, so the resumed
+    run steps through the same instants."""
+    whole = time_grid(0.0, 8.0, 1.0, [event])
+    k = int(np.flatnonzero(whole == event)[0])
+    np.testing.assert_array_equal(time_grid(event, 8.0, 1.0), whole[k + 1:])
+
+
 def test_cylindrical_shadow_steps_land_on_the_crossings():
     """With the cylindrical shadow f_sun jumps 1 -> 0 at the analytic crossing: a step ends exactly
     there, so no step straddles the jump (DESIGN.md 'Heating of each element')."""

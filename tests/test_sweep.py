@@ -124,6 +124,24 @@ def test_same_sweep_rerun_reuses_every_point(rerun, capsys, monkeypatch):
     assert (out / "case-000" / "results.npz").stat().st_mtime_ns == before
 
 
+def test_a_point_folder_rewritten_by_another_run_is_not_reused(rerun, capsys, monkeypatch):
+    """sweep-key.json is the sweep's note; the committed round says what made the results: a run
+    written into a point's folder by other means (here `thermoflex run --output` with another dt)
+    leaves the old key file behind, and the rerun of the sweep refuses the point, naming solver.dt."""
+    import distributed
+
+    from thermoflex_warp.cli import main as cli_main
+    out, main = rerun
+    monkeypatch.setattr(distributed, "LocalCluster", _no_cluster)
+    d = out / "case-000"
+    assert cli_main(["run", "thermal-flutter", "--output", str(d), "--no-progress", "--t-end", "0.5",
+                     "--set", "plate.0.mesh=[4,1]", "--set", "solver.dt=0.05"]) == 0
+    capsys.readouterr()
+    assert main() == 2
+    err = capsys.readouterr().err
+    assert str(d) in err and "solver.dt" in err
+
+
 def test_changed_set_is_refused_naming_the_keys_then_recomputed_with_overwrite(rerun, capsys):
     """A rerun with another --set, --t-end or run kind never reuses the stale results: exit 2 naming
     the point folders and the differing keys (results untouched); with --overwrite the points are

@@ -230,7 +230,7 @@ def cmd_sweep(args):
         raise CaseError("--workers", args.workers, ">= 1")
     if args.gpus < 0:
         raise CaseError("--gpus", args.gpus, ">= 0")
-    t_end = check_t_end(args.t_end, "--t-end")
+    t_end = check_t_end(args.t_end)
     case = _load(args.case, args.sets)
     params = dict(parse_param(p) for p in args.param)
     kind = "thermal-only" if args.thermal_only else ("mechanical-only" if args.mechanical_only else "coupled")

@@ -32,15 +32,15 @@ from .state import State
 def time_grid(t0, t1, dt, events=()):
     """Step end times from t0 to t1 with step dt, landing exactly on each event time.
 
-    Where t0 lies on the grid k dt the steps are the absolute multiples of dt, so that a run
-    resumed at t0 steps through the same instants as an uninterrupted one."""
+    The steps are the absolute multiples of dt, so that a run resumed at t0 steps through the same
+    instants as an uninterrupted one, also from an event time: one within 0.05 dt of the multiple
+    k dt took that grid point's place (the grid goes on at (k + 1) dt), one farther was inserted
+    (the grid goes on at the next multiple)."""
     k0 = int(round(t0 / dt))
-    if abs(t0 - k0 * dt) <= 1e-9 * dt:
-        n = max(int(np.ceil((t1 - k0 * dt) / dt - 1e-9)), 1)
-        grid = list(dt * np.arange(k0 + 1, k0 + n + 1))
-    else:
-        n = max(int(np.ceil((t1 - t0) / dt - 1e-9)), 1)
-        grid = list(t0 + dt * np.arange(1, n + 1))
+    if abs(t0 - k0 * dt) > 0.05 * dt:
+        k0 = int(np.floor(t0 / dt))
+    n = max(int(np.ceil((t1 - k0 * dt) / dt - 1e-9)), 1)
+    grid = list(dt * np.arange(k0 + 1, k0 + n + 1))
     grid[-1] = t1
     for te in events:
         if not (t0 < te < t1):
@@ -82,6 +82,7 @@ class Simulation:
         #: True for a Simulation resumed from a folder whose run was completed (nothing left to do
         #: unless run() is given a later t_end)
         self.complete = False
+        self._extendable = True      # False: a resumed completed run that kept no final state
 
     # -------------------------------------------------------------- what the run is
     @property
@@ -178,6 +179,9 @@ class Simulation:
         round committed by its manifest (io/checkpoint.py, io/rounds.py): a run killed at any
         moment leaves the previous round or the new one, whole.  The returned Results hold every
         record since t = 0, including those of the run this one resumed."""
+        if not self._extendable:
+            raise CaseError("t_end", t_end, "a completed run that kept no final state ([output] checkpoint_every = "
+                            "0) cannot be continued; run it again from the start with the new end time")
         if t_end is None:
             t_end = self._t_end
         if t_end is None:
@@ -261,7 +265,11 @@ class Simulation:
         except (ValueError, KeyError, IndexError) as exc:
             raise refuse(directory, f"the saved state or records do not fit case.toml's model ({exc}): the case "
                          "was edited or the files are of different runs") from None
-        sim.iterations = (int(meta.get("newton_iterations_total", 0)), int(meta.get("newton_iterations_max", 0)))
-        sim._t_end = meta.get("t_end_s")
+        try:
+            sim.iterations = (int(meta.get("newton_iterations_total", 0)), int(meta.get("newton_iterations_max", 0)))
+            sim._t_end = None if meta.get("t_end_s") is None else float(meta["t_end_s"])
+        except (TypeError, ValueError) as exc:
+            raise refuse(directory, f"summary.json's run counters do not read ({exc})") from None
         sim.complete = complete
+        sim._extendable = state is not None
         return sim

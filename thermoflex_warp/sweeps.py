@@ -30,12 +30,13 @@ import os
 import socket
 from pathlib import Path
 
-from .config.budget import check_end_time, default_t_end
+from .config.budget import check_budget, check_end_time, default_t_end, estimate
 from .config.toml_text import tomllib
 from .constants import RUN_KINDS
 from .errors import CaseError
 from .io.atomic import atomic_savefig, atomic_write_bytes
-from .io.results import jsonable
+from .io.lock import output_lock
+from .io.results import jsonable, load_results
 from .io.rounds import is_complete
 
 #: the file in each point's folder naming what produced its results (written after the point has run)
@@ -65,13 +66,7 @@ class SweepError(ValueError):
     holding results of other settings, an unreachable scheduler."""
 
 
-def point_complete(directory) -> bool:
-    """Whether ``directory`` holds a complete run: a final, completed round whose files all match
-    its manifest (io.rounds.is_complete)."""
-    return is_complete(directory)
-
-
-def check_t_end(t_end, key=None):
+def check_t_end(t_end):
     """``t_end`` as a float [s] (None passes: the case's own), checked as a run's end time
     (config.budget.check_end_time: finite, in the range of solver.t_end, after t = 0)."""
     if t_end is None:
@@ -136,14 +131,35 @@ def _stale(d, key):
         return f"results but no {KEY_FILE} (an older version, or a run stopped before its end)"
     except (OSError, ValueError) as exc:
         return f"{KEY_FILE} unreadable ({exc})"
-    if not isinstance(old, dict) or old.get("sha256") == key["sha256"]:
-        return None if isinstance(old, dict) else f"{KEY_FILE} unreadable (not a JSON object)"
+    if not isinstance(old, dict):
+        return f"{KEY_FILE} unreadable (not a JSON object)"
+    if old.get("sha256") == key["sha256"]:
+        made = _made_from(d) if is_complete(d) else None
+        if made is None:
+            return None
+        # the key file is the sweep's note; the committed round says what really made the results
+        # (a run written into the folder by other means leaves the old note behind)
+        diffs = key_differences(made, key["inputs"])
+        return None if not diffs else "other settings: " + ", ".join(
+            f"{k} ({_short(a)} -> {_short(b)})" for k, a, b in diffs[:8])
     inputs = old.get("inputs") if isinstance(old.get("inputs"), dict) else {}
     diffs = key_differences(inputs, key["inputs"])
     if not diffs:
         return "other settings (the key differs)"
     shown = ", ".join(f"{k} ({_short(a)} -> {_short(b)})" for k, a, b in diffs[:8])
     return "other settings: " + shown + (f" and {len(diffs) - 8} more" if len(diffs) > 8 else "")
+
+
+def _made_from(d):
+    """The inputs of the committed round in folder ``d`` as a key holds them (case, run kind, end
+    time, version), or None where they do not read."""
+    try:
+        r = load_results(d)
+    except (ValueError, OSError):
+        return None
+    versions = r.meta.get("versions") if isinstance(r.meta.get("versions"), dict) else {}
+    return {"case_toml": r.case_toml or "", "run_kind": r.meta.get("run_kind"), "t_end": r.meta.get("t_end_s"),
+            "version": versions.get("thermoflex_warp")}
 
 
 def _short(value, limit=60):
@@ -162,12 +178,13 @@ def plan(case, points, out, kind="coupled", t_end=None, overwrite=False):
         resolved = case.override(p)
         if kind != "thermal-only":
             check_time_step(resolved)
+        check_budget(estimate(resolved, kind, run_t_end(resolved, kind, t_end)))
         d = Path(out) / f"case-{i:03d}"
         key = point_key(resolved, kind, t_end)
         why = _stale(d, key)
         if why is not None:
             stale.append(f"{d}: {why}")
-        jobs.append((d, key, why is None and point_complete(d)))
+        jobs.append((d, key, why is None and is_complete(d)))
     if stale and not overwrite:
         listed = "\n  ".join(stale[:10]) + (f"\n  ... and {len(stale) - 10} more" if len(stale) > 10 else "")
         raise SweepError(f"{len(stale)} of {len(points)} sweep points hold results made with other settings; "
@@ -186,16 +203,16 @@ def run_point(case_toml, overrides, directory, kind="coupled", t_end=None, devic
     case = Case.from_dict(tomllib.loads(case_toml)).override(overrides)
     sim = Simulation(case, device=device or os.environ.get("THERMOFLEX_DEVICE"),
                      thermal_only=kind == "thermal-only", mechanical_only=kind == "mechanical-only")
-    d.mkdir(parents=True, exist_ok=True)
-    (d / KEY_FILE).unlink(missing_ok=True)        # the old key no longer describes this folder
-    atomic_write_bytes(d / "params.json", json.dumps(jsonable(overrides)).encode())
-    try:
-        res = sim.run(t_end=t_end, progress=False, checkpoint_dir=d)
-    except ConvergenceError as exc:
-        res = exc.results
-    res.save(d)
-    if sweep_key is not None:
-        atomic_write_bytes(d / KEY_FILE, json.dumps(sweep_key, indent=1).encode())
+    with output_lock(d, "output"):                # the folder is this point's until its key is written
+        (d / KEY_FILE).unlink(missing_ok=True)    # the old key no longer describes this folder
+        atomic_write_bytes(d / "params.json", json.dumps(jsonable(overrides)).encode())
+        try:
+            res = sim.run(t_end=t_end, progress=False, checkpoint_dir=d)
+        except ConvergenceError as exc:
+            res = exc.results
+        res.save(d)
+        if sweep_key is not None:
+            atomic_write_bytes(d / KEY_FILE, json.dumps(sweep_key, indent=1).encode())
     return _row(overrides, res.summary(), d)
 
 

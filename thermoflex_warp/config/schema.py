@@ -86,14 +86,6 @@ def number(allowed, ok=None):
     return check
 
 
-def positive(unit):
-    return number(f"> 0 [{unit}]", lambda x: x > 0)
-
-
-def nonneg(unit):
-    return number(f">= 0 [{unit}]", lambda x: x >= 0)
-
-
 def fraction(unit="-"):
     return number(f"[0, 1] [{unit}]", lambda x: 0.0 <= x <= 1.0)
 

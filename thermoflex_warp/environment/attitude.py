@@ -171,7 +171,7 @@ class AttitudeModel:
         """(A, omega, omega_dot) of the prescribed profile at t."""
         att = self.case.attitude
         if att.profile == "inertial":
-            return self.A0, np.zeros(3), np.zeros(3)
+            return self.A0.copy(), np.zeros(3), np.zeros(3)      # a copy: a State never holds model arrays
         if att.profile == "orbital-rate":
             n = self.orbit.mean_motion
             A = rotvec_to_matrix(np.array([0.0, 0.0, n * t])) @ self.A0

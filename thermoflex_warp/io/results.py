@@ -9,19 +9,19 @@ import io
 import json
 import platform
 import zipfile
-from pathlib import Path
-
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from ..constants import RUN_KINDS
 from .atomic import atomic_savez, atomic_write_bytes
 from .rounds import IncompleteRunError, committed_files, write_round
 
-THERMAL = ("coupled", "thermal-only")          # run kinds with temperatures and fluxes
-MECHANICAL = ("coupled", "mechanical-only")     # run kinds with a flexible structure
-ALL = ("coupled", "thermal-only", "mechanical-only")
+ALL = RUN_KINDS
+THERMAL = tuple(k for k in RUN_KINDS if k != "mechanical-only")   # run kinds with temperatures and fluxes
+MECHANICAL = tuple(k for k in RUN_KINDS if k != "thermal-only")   # run kinds with a flexible structure
 
 
 @dataclass(frozen=True)
@@ -257,6 +257,8 @@ def load_results(directory) -> Results:
         case_toml = files["case.toml"].decode() if "case.toml" in files else None
     except (OSError, ValueError, EOFError, UnicodeDecodeError, zipfile.BadZipFile) as exc:
         raise IncompleteRunError(d, f"the results do not load ({type(exc).__name__}: {exc})") from None
+    if not isinstance(meta, dict):
+        raise IncompleteRunError(d, "summary.json is not a JSON object (damaged or edited)")
     for k in ("peaks", "conventions", "arrays"):
         meta.pop(k, None)
     return Results(arrays, meta, case_toml)

@@ -88,9 +88,19 @@ def read_manifest(directory):
         m = json.loads(text)
     except ValueError:
         m = None
-    if not isinstance(m, dict) or m.get("format") != FORMAT or not isinstance(m.get("files"), dict):
+    if not _well_formed(m):
         raise IncompleteRunError(directory, f"{MANIFEST} is not a thermoflex manifest (damaged or edited)")
     return m
+
+
+def _well_formed(m):
+    """A manifest of this format: an integer round and, per file, an integer size and a sha256."""
+    if not isinstance(m, dict) or m.get("format") != FORMAT or not isinstance(m.get("files"), dict):
+        return False
+    if not isinstance(m.get("round"), int) or isinstance(m.get("round"), bool):
+        return False
+    return all(isinstance(f, dict) and isinstance(f.get("size"), int) and isinstance(f.get("sha256"), str)
+               and re.fullmatch(r"[0-9a-f]{64}", f["sha256"]) is not None for f in m["files"].values())
 
 
 def _write_manifest(d, manifest):

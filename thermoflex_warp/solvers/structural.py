@@ -14,6 +14,7 @@ accelerations use the tangent (1 - am) M + (1 - af)(gamma h C_t + beta h^2 K_t),
 elastic block factorised once per step and the six rigid unknowns through a bordered
 Schur complement.
 """
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -275,10 +276,10 @@ class StructuralStepper:
         _, S, I, Mwf, Sb = self.st.state_terms(mid.q)
         return S, I, Mwf, Sb
 
-    @property
+    @functools.cached_property
     def reach(self):
         """The reach L [m]: the largest distance of a plate point from the hub centre, |r_root| + |(L, W/2)|
-        (a rotation correction dtheta moves the plate points by up to L dtheta)."""
+        (a rotation correction dtheta moves the plate points by up to L dtheta); a constant of the structure."""
         return max(float(np.linalg.norm(b.root)) + float(np.hypot(m.length, 0.5 * m.width))
                    for b, m in zip(self.st.bodies, self.st.meshes))
 
