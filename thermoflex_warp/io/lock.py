@@ -73,7 +73,10 @@ def output_lock(directory, key="--output"):
         finally:
             _held[real][1] -= 1
         return
-    fd = os.open(d / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fd = os.open(d / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:           # e.g. a lock file of another user that this one cannot open
+        raise CaseError(key, str(d), f"its lock file {LOCK_FILE} cannot be opened ({exc.strerror})") from None
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError as exc:
