@@ -136,6 +136,7 @@ def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
     label = f"{nx}x{ny} {kind}"
     t0 = time.perf_counter()
     sim = Simulation(case, device=device)
+    sim.state                         # the initial state (equilibrium, accelerations) is part of the setup
     setup = time.perf_counter() - t0
     _stage(f"{label}: setup {setup:.1f} s")
     t0 = time.perf_counter()

@@ -73,7 +73,7 @@ class Simulation:
         self.model = build_model(case, device, coupling, kind)
         self.solver = make_solver(self.model)
         self.recorder = Recorder(self.model)
-        self._state = self.model.initial_state()
+        self._state = None           # the initial state, built on first use (a resume replaces it unbuilt)
         #: (total, largest a step) Newton iterations since t = 0
         self.iterations = (0, 0)
         #: Newton iterations of the last step
@@ -113,7 +113,9 @@ class Simulation:
 
     @property
     def state(self) -> State:
-        """The current :class:`State`."""
+        """The current :class:`State` (at first: ``model.initial_state()``)."""
+        if self._state is None:
+            self._state = self.model.initial_state()
         return self._state
 
     @state.setter
@@ -128,13 +130,13 @@ class Simulation:
     @property
     def t(self) -> float:
         """[s] the current time."""
-        return self._state.t
+        return self.state.t
 
     def steady_temperatures(self, t=None):
         """Steady T0/T1 (dof vector) for the fluxes frozen at time t [s] (default: now), seen from
         the current state at its own time, else from the rigid satellite's attitude."""
         t = self.t if t is None else float(t)
-        s, model = self._state, self.model
+        s, model = self.state, self.model
         if abs(s.t - t) < 1e-12 and s.A is not None:
             A, q = s.A, (s.q if self.kind == "coupled" else None)
         else:
@@ -150,7 +152,8 @@ class Simulation:
 
     def _advance(self, t1):
         with wp.ScopedDevice(self.model.device):
-            new = self.solver.step(self.model, self._state, t1 - self._state.t)
+            s = self.state
+            new = self.solver.step(self.model, s, t1 - s.t)
         new.t = t1                        # the run's clock lands on its time grid
         self._state = new
         it = self.last_iterations = int(self.solver.iterations)
@@ -199,7 +202,7 @@ class Simulation:
             cyl = self.case.orbit.shadow == "cylindrical" and self.kind != "mechanical-only"
             grid = time_grid(self.t, t_end, self.dt, model.orbit.shadow_crossings(self.t, t_end) if cyl else ())
             if not len(rec):
-                rec.record(self._state, 0)
+                rec.record(self.state, 0)
             bar = Progress(self.t, t_end, self.kind, enabled=progress)
             every = int(self.case.output.every)
             ck_every = int(self.case.output.checkpoint_every)
@@ -228,7 +231,7 @@ class Simulation:
         meta = {
             "case_name": self.case.name, "case": self.case.to_dict(), "run_kind": self.kind, "coupling": self.coupling,
             "device": self.device, "wall_time_s": 0.0 if wall0 is None else time.perf_counter() - wall0,
-            "steps": self._state.step, "dt_s": self.dt, "t_end_s": self.t if t_end is None else t_end,
+            "steps": self.state.step, "dt_s": self.dt, "t_end_s": self.t if t_end is None else t_end,
             "newton_iterations_total": total_it, "newton_iterations_max": max_it,
             "mesh": [list(p.mesh) for p in self.case.plates], "versions": versions(),
             "warnings": self.warnings, "completed": failed is None and not partial,
