@@ -27,12 +27,46 @@ def test_full_analysis_agrees_with_the_single_mode_cubic(flutter):
     """Where the first mode dominates, the growth rate and the critical damping of the full linearised
     system agree with the cubic tau s^3 + (1 + 2 zeta w tau) s^2 + (2 zeta w + w^2 tau) s + w^2 (1 + K) = 0
     and its neutral damping 4 w tau zeta^2 + 2 (1 + w^2 tau^2) zeta - w tau K = 0, the mode taken with the
-    thermal prestress Kg_T(T*) of the steady state as the full system has it.  On the bundled case (16 x 4)
-    the cubic is 8.4 % below in growth and 7 % in critical damping: the reduction keeps one mode, the
-    tip's time constant and gain, no mean-temperature dynamics.  Tolerances 12 % and 10 %."""
-    assert flutter["single_mode_growth_rate"] == pytest.approx(flutter["max_growth_rate"], rel=0.12)
+    thermal prestress Kg_T(T*) as the full system has it and K from the quasi-steady gradient response
+    with the mean temperature held.  What is left is the one-mode reduction of the structure (the other
+    modes' quasi-static share of the thermal load): 2.2-3.1 % in growth, 2.3-2.7 % in critical b_K over
+    the mesh ladder 8 x 2 .. 32 x 8 and b_K 2 ms .. 20 ms (docs/coupling.md), so 5 % and 4 %; the cubic's
+    frequency (the complex root's) within 1 % of the full one's."""
+    assert flutter["single_mode_growth_rate"] == pytest.approx(flutter["max_growth_rate"], rel=0.05)
     assert flutter["single_mode_critical_rayleigh_stiffness"] == pytest.approx(
-        flutter["critical_rayleigh_stiffness"], rel=0.10)
+        flutter["critical_rayleigh_stiffness"], rel=0.04)
+    assert flutter["single_mode_frequency_hz"] == pytest.approx(flutter["frequency_hz"], rel=0.01)
+
+
+def test_cubic_is_the_one_mode_projection_of_the_full_thermal_system():
+    """The cubic's only approximations beyond keeping one structural mode are in the thermal block: one
+    time constant tau (the tip's) and the mean temperature held.  The one-mode projection of the
+    structure with the whole thermal system kept, [q_m, q_m', T] with q_m'' + 2 zeta w q_m' + w^2 q_m =
+    phi^T B T and C T' + J_T T + R_q phi q_m = 0, gives the cubic's growth to 1 % (measured 0.5 %: the
+    mean's slow response -- its time constant ~10 min against the 13 s period -- acting through the
+    prestress change it makes on the static deflection; the spread of tau along the span ~0.1 %) -- and,
+    with the mean's slow part put into K (the whole steady response instead), the cubic would be 5 %
+    lower: the held mean matters."""
+    model = StabilityModel("thermal-flutter")
+    model.steady()
+    model.operators()
+    b_K = model.case.damping.rayleigh_stiffness
+    w_full = abs(model.eigen(0.0, b_K)[1][np.argmax(model.eigen(0.0, b_K)[1].real)].imag)
+    sm = model.single_mode(0.0, b_K, w_full)
+    phi, w, zeta = sm["phi"], sm["omega"], sm["zeta"]
+    n = model.nt
+    A = np.zeros((2 + n, 2 + n))
+    A[0, 1] = 1.0
+    A[1, 0], A[1, 1], A[1, 2:] = -w * w, -2 * zeta * w, phi @ model.B
+    Cinv = np.linalg.inv(model.C)
+    A[2:, 0] = -Cinv @ (model.R_q @ phi)
+    A[2:, 2:] = -Cinv @ model.J_T
+    one_mode = np.linalg.eigvals(A).real.max()
+    assert sm["growth"] == pytest.approx(one_mode, rel=0.01)
+    slow = np.linalg.solve(model.J_T, -(model.R_q @ phi))
+    K_slow = -(phi @ (model.B @ slow)) / w ** 2
+    roots = np.roots([sm["tau"], 1 + 2 * zeta * w * sm["tau"], 2 * zeta * w + w * w * sm["tau"], w * w * (1 + K_slow)])
+    assert abs(roots.real.max() / one_mode - 1) > 0.2
 
 
 def test_cubic_criterion_is_its_own_neutral_point():

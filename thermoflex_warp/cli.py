@@ -57,6 +57,9 @@ def build_parser():
     _add_case_argument(sb)
     sb.add_argument("--json", action="store_true", help="print one JSON object")
     sb.add_argument("--device", default=None, help="Warp device for the kernels")
+    sb.add_argument("--attitude", default="prescribed", choices=("prescribed", "free", "controlled"),
+                    help="the hub in the analysis: held at its initial attitude (default), free (zero "
+                         "momentum), or under the case's PD law about its target")
     _add_case_overrides(sb)
     sw = sub.add_parser("sweep", help="a parameter study on Dask (local cluster by default)")
     sw.add_argument("case", help="bundled case name or path to a TOML file")
@@ -207,11 +210,12 @@ def cmd_stability(args):
     import json
     from .analysis.stability import stability
     case = _load(args.case, args.sets)
-    out = stability(case, device=args.device)
+    out = stability(case, device=args.device, attitude=args.attitude)
     if args.json:
         print(json.dumps(out))
         return 0
-    print(f"{case.name}: {'stable' if out['stable'] else 'UNSTABLE (thermal flutter)'}")
+    print(f"{case.name}: {'stable' if out['stable'] else 'UNSTABLE (thermal flutter)'} (hub {out['attitude']}"
+          + (f", {out['rigid_zero_eigenvalues']} rigid zero eigenvalues apart)" if out['rigid_zero_eigenvalues'] else ")"))
     print(f"  largest growth rate {out['max_growth_rate']:.4g} 1/s at {out['frequency_hz']:.4g} Hz")
     print(f"  critical Rayleigh stiffness damping b_K = {out['critical_rayleigh_stiffness']:.4g} s "
           f"(case: {case.damping.rayleigh_stiffness:.4g} s)")
