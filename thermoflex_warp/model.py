@@ -24,6 +24,7 @@ from .constants import RUN_KINDS
 from .environment.attitude import AttitudeModel
 from .environment.heating import PlateHeating, heating_view
 from .environment.orbit import Orbit
+from .environment.shadow import SelfShadow
 from .fe import linalg
 from .fe.mesh import PlateMesh
 from .fe.thermal import PlateThermal, ThermalSystem
@@ -59,7 +60,7 @@ class Model:
         self.attitude = AttitudeModel(case, self.orbit)
         self.thermal_scheme = FirstOrderAlpha(float(sol.rho_inf))
         self.structural_scheme = SecondOrderAlpha(float(sol.rho_inf))
-        self.structure = self.thermal = self.loads = None
+        self.structure = self.thermal = self.loads = self.shadow = None
         self.heaters, self.warnings = [], []
         with wp.ScopedDevice(self.device):
             self.meshes = [PlateMesh.from_plate(p) for p in case.plates]
@@ -71,6 +72,11 @@ class Model:
             if kind != "mechanical-only":
                 self.heaters = [PlateHeating(m, p, case.environment, self.device)
                                 for m, p in zip(self.meshes, case.plates)]
+                if getattr(case.environment, "self_shadowing", False):
+                    #: the hub box and plates shading the plates (environment/shadow.py), None when off
+                    self.shadow = SelfShadow(self.meshes, case.hub.size, self.device)
+                    for i, h in enumerate(self.heaters):
+                        h.attach_shadow(self.shadow, i)
                 self.thermal = ThermalSystem([PlateThermal(m, p, case.section_of(i), case.hub.temperature, self.device,
                                                            stack=case.stack_of(i))
                                               for i, (m, p) in enumerate(zip(self.meshes, case.plates))])
@@ -110,11 +116,15 @@ class Model:
         """(orbit environment, per-plate heating-kernel parameters, per-plate slope fields or None)
         at time t [s] for the computed hub attitude A (3x3, hub to inertial) and elastic coordinates
         q (None: plates undeformed).  The coupling model decides what the heating sees: the nominal
-        attitude (``uncoupled``), A (``rigid-thermal``), or A and the deformed normals (``full``)."""
+        attitude (``uncoupled``), A (``rigid-thermal``), or A and the deformed normals (``full``); with
+        self-shadowing the shadow mesh is refit here to the same geometry (the deflection w only where
+        the deformed normals are used)."""
         env = self.orbit.environment(t)
         A_nom, _ = self.attitude.nominal(t)
         A_heat, deformed = heating_view(self.coupling, A_nom, A)
         slopes = self.slopes(q) if (deformed and q is not None) else [None] * len(self.heaters)
+        if self.shadow is not None:           # the shadow mesh sees what the heating sees
+            self.shadow.refit(slopes)
         return env, [h.params(env, A_heat, deformed) for h in self.heaters], slopes
 
     def fluxes(self, t, A, q=None):

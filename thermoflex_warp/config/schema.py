@@ -336,12 +336,14 @@ class OrbitSection:
 
 @dataclass(frozen=True, kw_only=True)
 class EnvironmentSection:
-    """[environment]: solar flux S, albedo factor A_E, Earth IR exitance J_E, the albedo model."""
+    """[environment]: solar flux S, albedo factor A_E, Earth IR exitance J_E, the albedo model, self-shadowing."""
     solar_flux: float = _f(1361.0, FLUX)
     albedo: float = _f(0.30, fraction())
     earth_ir: float = _f(237.0, FLUX)
     fluxes: tuple = _f(FLUX_NAMES, flux_list)
     albedo_model: str = _f("cosine", choice("exact", "cosine"))
+    #: the hub box and the plates shade the plates' sunlight (ray casting, docs/shading.md)
+    self_shadowing: bool = _f(False, boolean)
 
 
 @dataclass(frozen=True, kw_only=True)

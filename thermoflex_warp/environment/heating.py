@@ -9,6 +9,11 @@ Which normal and attitude the heating sees (DESIGN.md section 2):
 
 ``environment.albedo_model``: "cosine" (F(gamma) max(r_hat.s, 0), the default) or "exact" (the
 integral over the visible sunlit cap per point and face, docs/environment.md).
+
+With ``[environment] self_shadowing = true`` the Model attaches its
+:class:`~thermoflex_warp.environment.shadow.SelfShadow` to each PlateHeating (:meth:`PlateHeating.attach_shadow`):
+the solar components of both the element and the point fluxes are then multiplied by the sunlit
+indicator of a ray cast toward the sun (the Model refits the shadow mesh in ``Model.heating``).
 """
 import numpy as np
 import warp as wp
@@ -55,7 +60,15 @@ class PlateHeating:
         self.qp = wp.array(st, dtype=wp.float64, device=device)
         self.flux = wp.zeros((kh.NFLUX, st.shape[0], mesh.n_elements), dtype=wp.float64, device=device)
         self.zero_slopes = wp.zeros((mesh.n_nodes, 4), dtype=wp.float64, device=device)
+        self.shadow, self.shadow_index = None, None
         self.set_points(points)
+
+    def attach_shadow(self, shadow, index):
+        """Shade the solar fluxes by ``shadow`` (a SelfShadow), this plate being its plate ``index``."""
+        self.shadow, self.shadow_index = shadow, int(index)
+
+    def _shaded(self, params) -> bool:
+        return self.shadow is not None and params.solar_flux * params.f_sun > 0.0
 
     def set_points(self, points):
         """Points (element, s, t) where point_fluxes() evaluates (e.g. the tip)."""
@@ -80,6 +93,8 @@ class PlateHeating:
         with timed("heating"):
             kh.launch_element_fluxes(self.conn, self.qp, self.zero_slopes if slopes is None else slopes,
                                      self.mesh.a, self.mesh.b, params, self.flux, self.device)
+            if self._shaded(params):
+                self.shadow.shade_elements(self.shadow_index, self, params, slopes, flux=self.flux)
         return self.flux
 
     @staticmethod
@@ -91,4 +106,6 @@ class PlateHeating:
         """Fluxes at the chosen points, host array (n_points, 6) [W/m^2]."""
         kh.launch_point_fluxes(self.conn, self._pe, self._pst, self.zero_slopes if slopes is None else slopes,
                                self.mesh.a, self.mesh.b, params, self._pout, self.device)
+        if self._shaded(params):
+            self.shadow.shade_points(self.shadow_index, self, params, slopes, flux=self._pout)
         return self._pout.numpy().copy()
