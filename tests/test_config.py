@@ -37,7 +37,7 @@ DEFAULTS = {
     "orbit": dict(altitude=500e3, beta_deg=0.0, phase_deg=0.0, earth_radius=6371e3,
                   shadow="conical"),
     "environment": dict(solar_flux=1361.0, albedo=0.30, earth_ir=237.0,
-                        fluxes=("solar", "albedo", "earth_ir"), albedo_model="cosine"),
+                        fluxes=("solar", "albedo", "earth_ir"), albedo_model="cosine", self_shadowing=False),
     "hub": dict(mass=500.0, inertia=((400.0, 0.0, 0.0), (0.0, 400.0, 0.0), (0.0, 0.0, 300.0)),
                 size=(1.0, 1.0, 1.0), temperature=293.15),
     "attitude": dict(mode="free", initial="nadir", angular_velocity="orbital",

@@ -40,6 +40,19 @@ class RecordPoint:
         _, params, slopes = self._heating
         return np.array([h.point_fluxes(p, sl)[0] for h, p, sl in zip(self.model.heaters, params, slopes)])
 
+    @cached_property
+    def panel_illuminated_fraction(self):
+        """(plate,) sunlit share of each plate's cell-face area [-] (self-shadowing on)."""
+        m = self.model
+        _, params, slopes = self._heating
+        return np.array([m.shadow.illuminated_fraction(i, h, p, sl, m.case.plates[i].cell_face)
+                         for i, (h, p, sl) in enumerate(zip(m.heaters, params, slopes))])
+
+    def element_sunlit(self, i):
+        """(element, 2) sunlit share of each element's (top, bottom) face of plate i [-] (self-shadowing on)."""
+        _, params, slopes = self._heating
+        return self.model.shadow.element_sunlit(i, self.model.heaters[i], params[i], slopes[i])
+
     def element_fluxes(self, i):
         _, params, slopes = self._heating
         h = self.model.heaters[i]

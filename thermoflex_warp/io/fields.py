@@ -5,7 +5,10 @@ static ``mesh_*_plate{i}`` in results.npz: rows of ``io.results.ARRAYS``) and wr
 through meshio) of every plate as quadrilaterals at its deformed position in hub axes [m]:
 point data T0 [K], T1 [K/m], T_top, T_bottom [K], displacement [m, hub axes] (ParaView's
 "Warp By Vector" shows the deformed plates);
-cell data the absorbed fluxes [W/m^2] (element means of the quadrature values).
+cell data the absorbed fluxes [W/m^2] (element means of the quadrature values) and, with
+``[environment] self_shadowing``, ``sunlit_top`` / ``sunlit_bottom`` [-]: the share of each element's
+face that the sun reaches past the hub and the panels (its quadrature points' rays; 0 = shadowed
+or facing away; in steps of the quadrature weights, 1/4 for the 2 x 2 rule).
 """
 import numpy as np
 
@@ -61,4 +64,7 @@ def _write_series(meshio, name, a, plates, points0, quads):
             if f"element_flux_plate{plates[0]}" in a:
                 fl = np.vstack([a[f"element_flux_plate{i}"][k] for i in plates])
                 cdata = {f"flux_{name}": [fl[:, j]] for j, name in enumerate(FACE_FLUX_NAMES)}
+            if f"element_sunlit_plate{plates[0]}" in a:
+                lit = np.vstack([a[f"element_sunlit_plate{i}"][k] for i in plates])
+                cdata.update(sunlit_top=[lit[:, 0]], sunlit_bottom=[lit[:, 1]])
             w.write_data(float(t), point_data=pdata, cell_data=cdata)

@@ -12,8 +12,9 @@ def _shade_eclipse(ax, t, illum):
 
 
 def summary_figure(results, path):
-    """Tip deflection (if any), tip temperatures and difference, absorbed fluxes by source,
-    and attitude error against time, with the shadow shaded."""
+    """Tip deflection (if any), tip temperatures and difference, absorbed fluxes by source, the
+    sunlit share of each cell face (self-shadowing on) and attitude error against time, with the
+    shadow shaded."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -28,6 +29,8 @@ def summary_figure(results, path):
         panels.append("deflection")
     if "tip_temperature_mean" in a:
         panels += ["temperature", "difference", "flux"]
+    if "panel_illuminated_fraction" in a:
+        panels.append("sunlit")
     if "attitude_error_deg" in a and np.max(a["attitude_error_deg"]) > 0.0:
         panels.append("attitude")
     fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.2 * len(panels) + 0.6), sharex=True, squeeze=False)
@@ -53,6 +56,10 @@ def summary_figure(results, path):
                     ax.plot(ts, q[:, 0], color=col, label=f"{src} top" if p == 0 else None)
                     ax.plot(ts, q[:, 1], color=col, ls="--", label=f"{src} bottom" if p == 0 else None)
                 ax.set_ylabel("absorbed at tip\n[W/m$^2$]")
+            elif kind == "sunlit":
+                ax.plot(ts, a["panel_illuminated_fraction"][:, p], label=lab)
+                ax.set_ylim(-0.05, 1.05)
+                ax.set_ylabel("sunlit share of\ncell face [-]")
         if kind == "attitude":
             ax.plot(ts, a["attitude_error_deg"], color="k")
             ax.set_ylabel("attitude error\n[deg]")

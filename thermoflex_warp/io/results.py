@@ -32,7 +32,8 @@ class Array:
     that several arrays share computed once).  ``per_plate``: one array a plate, named with its
     index for ``{i}``, ``value(r, i)``.  ``option = "fields"``: only with ``[output] fields``.
     ``static``: written once (no time axis), ``value(r, i)`` of the model alone.  ``applies``:
-    a per-plate row only for the plates where ``applies(model, i)`` is true."""
+    a per-plate row only for the plates where ``applies(model, i)`` is true (a row of the whole
+    model only where ``applies(model, 0)`` is)."""
 
     unit: str
     shape: str
@@ -70,6 +71,11 @@ ARRAYS = {
                                value=lambda r: r.iterations, dtype="int32"),
     "illumination": Array("-", "(time,)", "illuminated fraction of the solar disc (0 umbra, 1 sunlit)",
                           THERMAL, lambda r: r.environment.f_sun),
+    "panel_illuminated_fraction": Array("-", "(time, plate)", "sunlit share of each plate's cell-face area: the "
+                                        "face faces the sun and neither the hub box nor a panel hides it (ray "
+                                        "cast per quadrature point; the Earth's shadow is `illumination`, apart)",
+                                        THERMAL, lambda r: r.panel_illuminated_fraction,
+                                        applies=lambda model, i: model.shadow is not None),
     "tip_temperature_mean": Array("K", "(time, plate)", "T0 at the free-edge midpoint", THERMAL,
                                   lambda r: r.tip_T0),
     "tip_temperature_difference": Array("K", "(time, plate)", "T_top - T_bottom = h T1 at the free-edge midpoint",
@@ -96,6 +102,10 @@ ARRAYS = {
     "element_flux_plate{i}": Array("W/m^2", "(time, element, 6)",
                                    "absorbed fluxes, element means: solar, albedo, IR x (top, bottom), plate i",
                                    THERMAL, lambda r, i: r.element_fluxes(i), per_plate=True, option="fields"),
+    "element_sunlit_plate{i}": Array("-", "(time, element, 2)", "sunlit share of each element's (top, bottom) "
+                                     "face of plate i, from its quadrature points' rays (self-shadowing on; the "
+                                     "Earth's shadow apart)", THERMAL, lambda r, i: r.element_sunlit(i),
+                                     per_plate=True, option="fields", applies=lambda model, i: model.shadow is not None),
     "nodal_displacement_plate{i}": Array("m", "(time, node, 3)", "(u, v, w) at each node of plate i, plate axes",
                                          MECHANICAL, lambda r, i: r.nodal_displacement(i), per_plate=True,
                                          option="fields"),
