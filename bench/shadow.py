@@ -61,7 +61,7 @@ def run(size, device, repeat):
         prm = kh.make_params(R=m.C_BP, sun=s, nadir=(0.0, 0.0, 1.0), f_sun=1.0, albedo_factor=0.3, H=1.078,
                              solar_flux=1361.0, albedo_flux=408.0, ir_flux=237.0, alpha_top=0.92, alpha_bottom=0.3,
                              eps_top=0.85, eps_bottom=0.8, eta_top=0.0, eta_bottom=0.0, deformed=1)
-        row[f"rays_s ({name})"] = best(lambda: sh.shade_elements(0, h, prm, slopes, flux=h.flux), device, repeat)
+        row[f"rays_s ({name})"] = best(lambda: sh.shade_elements(0, h, prm, slopes, flux=h.flux, earth_samples=0), device, repeat)
         row[f"lit ({name})"] = sh.illuminated_fraction(0, h, prm, slopes)
         row[f"heating_s ({name})"] = best(lambda: h.element_fluxes(prm, slopes), device, repeat)
     return row

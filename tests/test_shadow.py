@@ -118,7 +118,7 @@ def test_box_shadow_on_plate_matches_the_analytic_polygon(sun):
         sh = SelfShadow([m], HUB, "cpu")
         sh.refit()
         prm = params(m, sun)
-        lit = sh.shade_elements(0, h, prm).numpy()
+        lit = sh.shade_elements(0, h, prm)[0].numpy()
         xy = quadrature_points(m) + np.array([0.5, 0.0])          # plate (x, y) -> hub (x, y)
         d = inside_convex(poly, xy)
         clear = np.abs(d) > 1e-4
@@ -164,16 +164,17 @@ def test_solar_flux_multiplied_by_the_sunlit_indicator():
                          eps_bottom=0.7, eta_top=0.0, eta_bottom=0.0)
     q0 = free.element_fluxes(prm).numpy().copy()
     q1 = shaded.element_fluxes(prm).numpy()
-    lit = sh.shade_elements(0, shaded, prm).numpy()
+    lit, view = (a.numpy() for a in sh.shade_elements(0, shaded, prm))
     np.testing.assert_array_equal(q1[0:2], q0[0:2] * lit)
-    np.testing.assert_array_equal(q1[2:], q0[2:])
+    np.testing.assert_array_equal(q1[2:], q0[2:] * view)
     assert 0 < lit[0].sum() < lit[0].size
     pts = [(e, 0.3, 0.7) for e in range(m.n_elements)]
     free.set_points(pts)
     shaded.set_points(pts)
     p0, p1 = free.point_fluxes(prm), shaded.point_fluxes(prm)
-    lp = sh.shade_points(0, shaded, prm).numpy()
+    lp, vp = (a.numpy() for a in sh.shade_points(0, shaded, prm))
     np.testing.assert_array_equal(p1[:, 0:2], p0[:, 0:2] * lp)
+    np.testing.assert_array_equal(p1[:, 2:], p0[:, 2:] * vp)
     assert 0 < lp[:, 0].sum() < m.n_elements
 
 
@@ -203,14 +204,14 @@ def test_refit_after_a_prescribed_bend_moves_the_shadow_edge():
     lit = {}
     for bent in (False, True):
         sh.refit([slopes] if bent else None)
-        lit[bent] = sh.shade_elements(0, h, params(m, sun, deformed=bent), slopes if bent else None).numpy()[0].copy()
+        lit[bent] = sh.shade_elements(0, h, params(m, sun, deformed=bent), slopes if bent else None)[0].numpy()[0].copy()
         clear = np.abs(x - edges[bent]) > 2e-3
         np.testing.assert_array_equal(lit[bent][clear], (x[clear] > edges[bent]).astype(float))
     between = (x > edges[True] + 2e-3) & (x < edges[False] - 2e-3)
     assert between.sum() >= 8
     assert np.all(lit[False][between] == 0.0) and np.all(lit[True][between] == 1.0)
     sh.refit(None)                                  # back to flat: the flat shadow again
-    np.testing.assert_array_equal(sh.shade_elements(0, h, params(m, sun)).numpy()[0], lit[False])
+    np.testing.assert_array_equal(sh.shade_elements(0, h, params(m, sun))[0].numpy()[0], lit[False])
 
 
 def two_plates_scene(device):
@@ -235,7 +236,7 @@ def test_upper_plate_shades_the_lower_one():
     footprint (its projection along the sun) and lit elsewhere outside the box's shadow."""
     sh, hs, sl, (m0, m1) = two_plates_scene("cpu")
     prm = params(m0, (0.0, 0.0, 1.0), deformed=True)
-    lit = sh.shade_elements(0, hs[0], prm, sl[0]).numpy()[0]
+    lit = sh.shade_elements(0, hs[0], prm, sl[0])[0].numpy()[0]
     x, y = quadrature_points(m0)[..., 0], quadrature_points(m0)[..., 1]
     span1 = np.cos(np.arctan(0.2)) * 1.4              # upper plate's extent along hub x from x = 0.5
     under = (x > 0.05) & (x < span1 - 0.05) & (np.abs(y) < 0.4 - 0.02)
@@ -247,22 +248,84 @@ def test_upper_plate_shades_the_lower_one():
 def test_cuda_ray_cast_shadows_match_cpu():
     """CPU and CUDA cast the same rays (float64 geometry cast to the same float32 mesh, the same
     any-hit test) on a scene of the hub box, a bent plate and a tilted, bent plate that shades it,
-    for three sun directions: the sunlit indicators agree point for point (a ray that grazes a
-    triangle edge to float32 round-off could differ; none of these sun directions makes one)."""
+    for three sun directions: the sunlit indicators agree point for point, and the Earth-view shares
+    to 1e-12 (their weights carry the devices' last-bit differences of cos and sin; one ray flipped
+    would differ by ~1/64).  A ray that grazes a triangle edge to float32 round-off could differ;
+    none of these directions makes one."""
     res = {}
     for d in ("cpu", "cuda:0"):
         sh, hs, sl, ms = two_plates_scene(d)
-        res[d] = [sh.shade_elements(i, hs[i], params(ms[i], s, deformed=True), sl[i]).numpy().copy()
+        res[d] = [tuple(a.numpy().copy() for a in sh.shade_elements(i, hs[i], params(ms[i], s, deformed=True), sl[i]))
                   for s in SUNS_PARITY for i in (0, 1)]
-    for a, b in zip(res["cpu"], res["cuda:0"]):
-        np.testing.assert_array_equal(a, b)
-    assert any(0 < r[0].sum() < r[0].size for r in res["cpu"])   # partial shadows, not a trivial scene
+    for (lit_c, view_c), (lit_g, view_g) in zip(res["cpu"], res["cuda:0"]):
+        np.testing.assert_array_equal(lit_c, lit_g)
+        np.testing.assert_allclose(view_c, view_g, rtol=0, atol=1e-12)
+    assert any(0 < r[0][0].sum() < r[0][0].size for r in res["cpu"])   # partial shadows, not a trivial scene
+    assert any(np.min(r[1]) < 0.9 for r in res["cpu"])                 # and partly hidden Earth views
+
+
+# ---------------------------------------------------------------------------- the Earth view (albedo, IR)
+def earth_params(mesh, H, sun=(0.0, 0.6, -0.8), nadir=(0.0, 0.0, 1.0), exact=0):
+    return kh.make_params(R=mesh.C_BP, sun=np.asarray(sun) / np.linalg.norm(sun), nadir=nadir, f_sun=1.0,
+                          albedo_factor=0.8, H=H, solar_flux=1361.0, albedo_flux=400.0, ir_flux=237.0, alpha_top=0.9,
+                          alpha_bottom=0.4, eps_top=0.8, eps_bottom=0.7, eta_top=0.0, eta_bottom=0.0, albedo_exact=exact)
+
+
+@pytest.mark.parametrize("H", [1.0785, 1.3, 3.0])
+def test_a_wall_through_nadir_hides_half_of_the_earth_view(H):
+    """Reference (symmetry): a nadir-facing face beside a plane wall that contains the nadir direction
+    (a 1000 m x 2000 m panel, so its edges are 1e-4 rad from the point's view) sees exactly half of
+    its Earth view factor: the hidden half-cone mirrors the visible one, with the weight |n.d| (IR,
+    cosine albedo) and, with the sun in the wall's plane, the sunlit ground's s.N (exact albedo).
+    The Fibonacci estimate is within 0.02 of 1/2 at 64 rays (docs/shading.md: 0.015 measured) and
+    within 0.005 at 1024; the face turned away from the Earth is left alone (share 1)."""
+    m0 = plate_mesh(2, 2, root=(1.0, 0.0, 2.0), length=0.2, width=0.2)          # top face to nadir (+z)
+    wall = plate_mesh(1, 1, root=(0.5, 0.0, 1.9), span=(0, 0, 1), normal=(1, 0, 0), length=1000.0, width=2000.0)
+    h = PlateHeating(m0, PLATE, SOLAR, "cpu")
+    for n, tol in ((64, 0.02), (1024, 0.005)):
+        sh = SelfShadow([m0, wall], HUB, "cpu", earth_samples=n)
+        sh.refit()
+        for exact in (0, 1):
+            view = sh.shade_elements(0, h, earth_params(m0, H, exact=exact))[1].numpy()
+            np.testing.assert_allclose(view[[0, 2]], 0.5, atol=tol)
+            np.testing.assert_array_equal(view[[1, 3]], 1.0)
+
+
+def test_earth_view_estimate_error_at_64_rays():
+    """The stated error of the estimate (docs/shading.md): the aluminium-plate geometry (plate on the
+    hub's +x face) under three attitudes, 64 rays against 4096 (the same estimator converged, error
+    ~ N^-3/4): |share difference| x F(gamma)/F(0), the flux error in units of a nadir face's full
+    view, is at most 0.06 and 0.007 rms over the 512 points and both faces (0.051 and 0.0054 measured
+    over 12 attitudes)."""
+    from thermoflex_warp.kernels.heating import view_factor
+    from thermoflex_warp.rotations import rotvec_to_matrix
+    m = PlateMesh(2.0, 1.0, 16, 8, 2, np.array([0.6, 0.0, 0.0]), plate_axes((1, 0, 0), (0, 0, -1)))
+    h = PlateHeating(m, PLATE, SOLAR, "cpu")
+    H = 1.0785
+    out = {}
+    for n in (64, 4096):
+        sh = SelfShadow([m], (1.2, 1.2, 1.2), "cpu", earth_samples=n)
+        sh.refit()
+        out[n] = []
+        for rv in ((0, 0, 0), (0.3, -0.4, 0.2), (-0.5, 0.2, 0.6)):
+            nadir = rotvec_to_matrix(rv).T @ np.array([0, 0, 1.0])
+            nz = (m.C_BP @ np.array([0, 0, 1.0])) @ nadir
+            F = view_factor(np.array([nz, -nz]), H) * H ** 2
+            v = sh.shade_elements(0, h, earth_params(m, H, sun=(0.5, 0.3, -0.8), nadir=nadir, exact=1))[1].numpy()
+            out[n].append(v * np.array([F[0], F[1], F[0], F[1]])[:, None, None])
+    e = np.abs(np.array(out[64]) - np.array(out[4096]))
+    assert e.max() <= 0.06 and np.sqrt(np.mean(e ** 2)) <= 0.007
+    assert np.max(1.0 - np.array(out[4096])) > 0.3            # the hub does hide a good part of the view
 
 
 # ---------------------------------------------------------------------------- the case key and the run
 def test_self_shadowing_key():
-    """Off by default; a non-boolean is a CaseError naming the key."""
-    assert EnvironmentSection().self_shadowing is False
+    """Off by default (64 Earth rays a point once on); a non-boolean, or a ray count outside 0..4096, is a
+    CaseError naming the key."""
+    assert EnvironmentSection().self_shadowing is False and EnvironmentSection().earth_view_samples == 64
+    with pytest.raises(CaseError) as e:
+        load_case("aluminium-plate").override({"environment.earth_view_samples": -1})
+    assert "environment.earth_view_samples" in str(e.value)
     case = load_case("aluminium-plate")
     assert case.override({"environment.self_shadowing": True}).environment.self_shadowing is True
     with pytest.raises(CaseError) as e:
@@ -273,8 +336,9 @@ def test_self_shadowing_key():
 def test_thermal_only_run_records_the_illuminated_fraction(tmp_path):
     """aluminium-plate (plate beside the hub's +x face, top face to zenith) before sunset: the hub
     shades part of the panel; panel_illuminated_fraction (time, plate) in [0, 1] with its unit and
-    shape in summary.json; the element sunlit shares are ParaView cell data; without the key the run
-    has neither array and the same fluxes as before."""
+    shape in summary.json; the element sunlit shares are ParaView cell data; the Earth view of the
+    nadir face near the root is partly hidden by the hub (albedo and IR lower there, never higher);
+    without the key the run has neither array."""
     import json
     over = {"orbit.phase_deg": 40.0, "solver.thermal_dt": 60.0, "solver.thermal_t_end": 600.0, "output.fields": True}
     from thermoflex_warp.simulation import Simulation
@@ -287,7 +351,10 @@ def test_thermal_only_run_records_the_illuminated_fraction(tmp_path):
     np.testing.assert_allclose(f[:, 0], on["element_sunlit_plate0"][:, :, 0].mean(axis=1), rtol=0, atol=1e-15)
     assert np.all(on["element_flux_plate0"][..., 0] <= off["element_flux_plate0"][..., 0] + 1e-12)
     assert np.any(on["element_flux_plate0"][..., 0] < off["element_flux_plate0"][..., 0] - 1.0)
-    np.testing.assert_array_equal(on["element_flux_plate0"][..., 2:], off["element_flux_plate0"][..., 2:])
+    # the hub also hides part of the Earth from the nadir (bottom) face near the root: albedo and IR drop there
+    assert np.all(on["element_flux_plate0"][..., 2:] <= off["element_flux_plate0"][..., 2:] * (1 + 1e-14))
+    ir_on, ir_off = on["element_flux_plate0"][..., 5], off["element_flux_plate0"][..., 5]
+    assert np.min(ir_on / ir_off) < 0.8 and np.max(ir_on / ir_off) > 0.97
     on.save(tmp_path)
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["arrays"]["panel_illuminated_fraction"]["unit"] == "-"

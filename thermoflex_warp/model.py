@@ -74,7 +74,8 @@ class Model:
                                 for m, p in zip(self.meshes, case.plates)]
                 if getattr(case.environment, "self_shadowing", False):
                     #: the hub box and plates shading the plates (environment/shadow.py), None when off
-                    self.shadow = SelfShadow(self.meshes, case.hub.size, self.device)
+                    self.shadow = SelfShadow(self.meshes, case.hub.size, self.device,
+                                             earth_samples=case.environment.earth_view_samples)
                     for i, h in enumerate(self.heaters):
                         h.attach_shadow(self.shadow, i)
                 self.thermal = ThermalSystem([PlateThermal(m, p, case.section_of(i), case.hub.temperature, self.device,

@@ -344,6 +344,9 @@ class EnvironmentSection:
     albedo_model: str = _f("cosine", choice("exact", "cosine"))
     #: the hub box and the plates shade the plates' sunlight (ray casting, docs/shading.md)
     self_shadowing: bool = _f(False, boolean)
+    #: rays a point toward the visible Earth for the albedo / IR view that the hub and panels hide
+    #: (self_shadowing on; 0: no Earth-view correction)
+    earth_view_samples: int = _f(64, int_within(0, 4096, "rays a point"))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -13,7 +13,8 @@ integral over the visible sunlit cap per point and face, docs/environment.md).
 With ``[environment] self_shadowing = true`` the Model attaches its
 :class:`~thermoflex_warp.environment.shadow.SelfShadow` to each PlateHeating (:meth:`PlateHeating.attach_shadow`):
 the solar components of both the element and the point fluxes are then multiplied by the sunlit
-indicator of a ray cast toward the sun (the Model refits the shadow mesh in ``Model.heating``).
+indicator of a ray cast toward the sun, the albedo and IR components by the unhidden share of
+the Earth view (rays toward the Earth disc); the Model refits the shadow mesh in ``Model.heating``.
 """
 import numpy as np
 import warp as wp
@@ -67,8 +68,13 @@ class PlateHeating:
         """Shade the solar fluxes by ``shadow`` (a SelfShadow), this plate being its plate ``index``."""
         self.shadow, self.shadow_index = shadow, int(index)
 
-    def _shaded(self, params) -> bool:
-        return self.shadow is not None and params.solar_flux * params.f_sun > 0.0
+    def _shading(self, params):
+        """(cast sun rays, Earth rays a point) for these parameters, or None: nothing to shade."""
+        if self.shadow is None:
+            return None
+        solar = params.solar_flux * params.f_sun > 0.0
+        earth = self.shadow.earth_samples if (params.albedo_flux > 0.0 or params.ir_flux > 0.0) else 0
+        return (solar, earth) if (solar or earth) else None
 
     def set_points(self, points):
         """Points (element, s, t) where point_fluxes() evaluates (e.g. the tip)."""
@@ -93,8 +99,10 @@ class PlateHeating:
         with timed("heating"):
             kh.launch_element_fluxes(self.conn, self.qp, self.zero_slopes if slopes is None else slopes,
                                      self.mesh.a, self.mesh.b, params, self.flux, self.device)
-            if self._shaded(params):
-                self.shadow.shade_elements(self.shadow_index, self, params, slopes, flux=self.flux)
+            shading = self._shading(params)
+            if shading is not None:
+                self.shadow.shade_elements(self.shadow_index, self, params, slopes, flux=self.flux,
+                                           solar=shading[0], earth_samples=shading[1])
         return self.flux
 
     @staticmethod
@@ -106,6 +114,8 @@ class PlateHeating:
         """Fluxes at the chosen points, host array (n_points, 6) [W/m^2]."""
         kh.launch_point_fluxes(self.conn, self._pe, self._pst, self.zero_slopes if slopes is None else slopes,
                                self.mesh.a, self.mesh.b, params, self._pout, self.device)
-        if self._shaded(params):
-            self.shadow.shade_points(self.shadow_index, self, params, slopes, flux=self._pout)
+        shading = self._shading(params)
+        if shading is not None:
+            self.shadow.shade_points(self.shadow_index, self, params, slopes, flux=self._pout,
+                                     solar=shading[0], earth_samples=shading[1])
         return self._pout.numpy().copy()

@@ -5,8 +5,9 @@ mass, axis-aligned: 12 triangles) and every plate's node grid (2 triangles an el
 nodes moved by the transverse deflection w that the heating sees (:meth:`SelfShadow.refit`, a
 BVH refit, no rebuild).  Per quadrature point and face, a ray toward the sun decides whether the
 face is sunlit (kernels/shadow.py); the heating's solar components are multiplied by it.  The
-Earth's shadow stays the orbit model's f_sun; albedo and Earth IR are not corrected for the hub's
-view blockage (docs/shading.md gives the method and its limits).
+Earth's shadow stays the orbit model's f_sun.  Albedo and Earth IR are multiplied by the share of
+each face's Earth view that the hub and panels leave, estimated from ``earth_samples`` rays a
+point toward the visible Earth disc (docs/shading.md gives the method, its error and its limits).
 """
 import numpy as np
 import warp as wp
@@ -16,6 +17,9 @@ from ..kernels import shadow as ks
 #: ray-origin offset along the sun-facing normal, relative to the scene's extent: float32 carries
 #: ~6e-8 of the coordinates' size, the triangle test a few of those; 1e-5 clears them by ~100x
 EPS_RELATIVE = 1e-5
+
+#: rays per point toward the visible Earth disc (docs/shading.md gives the error of this count)
+EARTH_SAMPLES = 64
 
 #: the hub box's 12 triangles over its vertices (i, j, k) -> index 4 i + 2 j + k, corner (+-x, +-y, +-z)
 BOX_TRIANGLES = np.array([
@@ -45,9 +49,11 @@ def plate_triangles(mesh) -> np.ndarray:
 class SelfShadow:
     """The shadow mesh of a satellite (hub box + plates) on one device, and its ray casts."""
 
-    def __init__(self, meshes, hub_size, device="cpu"):
+    def __init__(self, meshes, hub_size, device="cpu", earth_samples=EARTH_SAMPLES):
         self.meshes = list(meshes)
         self.device = device
+        #: rays per point toward the visible Earth (albedo and IR view correction; 0: none)
+        self.earth_samples = int(earth_samples)
         box = box_vertices(hub_size)
         pts, tris, self.offsets = [box], [BOX_TRIANGLES], []
         off = len(box)
@@ -70,7 +76,8 @@ class SelfShadow:
         self._zero = [wp.zeros((m.n_nodes, 4), dtype=wp.float64, device=device) for m in self.meshes]
         nq = [m.quadrature[0].shape[0] for m in self.meshes]
         self._lit = [wp.zeros((2, q, m.n_elements), dtype=wp.float64, device=device) for q, m in zip(nq, self.meshes)]
-        self._point_lit = {}
+        self._view = [wp.zeros((4, q, m.n_elements), dtype=wp.float64, device=device) for q, m in zip(nq, self.meshes)]
+        self._point_bufs = {}
         self.n_triangles = int(self.indices.shape[0] // 3)
 
     @property
@@ -87,34 +94,42 @@ class SelfShadow:
         self.mesh.refit()
 
     # ------------------------------------------------------------------ ray casts of one plate
-    def shade_elements(self, i, heater, params, slopes=None, flux=None) -> wp.array:
-        """Sunlit indicator of plate i's quadrature points, device array (2, nq, n_elements): (top, bottom),
-        1 where that face faces the sun and no triangle blocks it; with ``flux`` (the heater's
-        (6, nq, n_elements) output) its solar rows are multiplied by it.  ``params``: the heating's
-        kernel parameters (attitude, sun, deformed flag); the mesh must be refit for the same state."""
+    def shade_elements(self, i, heater, params, slopes=None, flux=None, solar=True, earth_samples=None):
+        """Ray casts of plate i's quadrature points: (lit, view), device arrays (2, nq, n_elements) and
+        (4, nq, n_elements).  lit: (top, bottom) 1 where that face faces the sun and no triangle
+        blocks it (with ``solar``); view: the unhidden share of the (albedo top, bottom, IR top,
+        bottom) Earth view from ``earth_samples`` rays a point (default :attr:`earth_samples`; 0:
+        not computed).  With ``flux`` (the heater's (6, nq, n_elements) output) its solar, albedo
+        and IR rows are multiplied by them.  ``params``: the heating's kernel parameters (attitude,
+        sun, nadir, deformed flag); the mesh must be refit for the same state."""
         m = self.meshes[i]
-        lit = self._lit[i]
+        n_earth = self.earth_samples if earth_samples is None else int(earth_samples)
+        lit, view = self._lit[i], self._view[i]
         ks.launch_element_shadow(heater.conn, self._xy[i], heater.qp, self._zero[i] if slopes is None else slopes,
-                                 m.a, m.b, params, self.geometry[i], flux is not None, lit,
+                                 m.a, m.b, params, self.geometry[i], solar, n_earth, flux is not None, lit, view,
                                  lit if flux is None else flux, self.device)
-        return lit
+        return lit, view
 
-    def shade_points(self, i, heater, params, slopes=None, flux=None) -> wp.array:
-        """The same at plate i's chosen points (``heater.set_points``): (n_points, 2); ``flux`` the
-        heater's (n_points, 6) point output."""
+    def shade_points(self, i, heater, params, slopes=None, flux=None, solar=True, earth_samples=None):
+        """The same at plate i's chosen points (``heater.set_points``): (n_points, 2) and (n_points, 4);
+        ``flux`` the heater's (n_points, 6) point output."""
         m = self.meshes[i]
         n = heater.n_points
-        lit = self._point_lit.get((i, n))
-        if lit is None:
-            lit = self._point_lit[(i, n)] = wp.zeros((n, 2), dtype=wp.float64, device=self.device)
+        n_earth = self.earth_samples if earth_samples is None else int(earth_samples)
+        bufs = self._point_bufs.get((i, n))
+        if bufs is None:
+            bufs = self._point_bufs[(i, n)] = (wp.zeros((n, 2), dtype=wp.float64, device=self.device),
+                                               wp.zeros((n, 4), dtype=wp.float64, device=self.device))
+        lit, view = bufs
         ks.launch_point_shadow(heater.conn, self._xy[i], heater._pe, heater._pst,
                                self._zero[i] if slopes is None else slopes, m.a, m.b, params, self.geometry[i],
-                               flux is not None, lit, lit if flux is None else flux, self.device)
-        return lit
+                               solar, n_earth, flux is not None, lit, view, lit if flux is None else flux,
+                               self.device)
+        return lit, view
 
     def element_sunlit(self, i, heater, params, slopes=None) -> np.ndarray:
         """(n_elements, 2) sunlit share of each element's (top, bottom) face [-] (quadrature-weighted)."""
-        lit = self.shade_elements(i, heater, params, slopes).numpy()         # (2, nq, ne)
+        lit = self.shade_elements(i, heater, params, slopes, earth_samples=0)[0].numpy()      # (2, nq, ne)
         w = self.meshes[i].quadrature[1]
         return np.einsum("fqe,q->ef", lit, w)
 
