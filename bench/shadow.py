@@ -9,7 +9,8 @@ refit to it).  Two sun directions: the one of that case at orbit phase 60 deg, h
 rays that pass it), and one where nothing is hidden ((0.3, 0.1, -0.95): every ray misses).
 Reports per mesh: elements, quadrature points, triangles; the wp.Mesh build, one refit (node
 update kernel + BVH refit), one ray-cast launch with the solar multiplication (best of
-``--repeat``), and the heating kernel on the same mesh in the same run for scale.
+``--repeat``), one launch of the Earth-view rays alone (``earth_view_samples`` = 64 a point, with
+the albedo / IR multiplication), and the heating kernel on the same mesh in the same run for scale.
 """
 import argparse
 import json
@@ -63,6 +64,8 @@ def run(size, device, repeat):
                              eps_top=0.85, eps_bottom=0.8, eta_top=0.0, eta_bottom=0.0, deformed=1)
         row[f"rays_s ({name})"] = best(lambda: sh.shade_elements(0, h, prm, slopes, flux=h.flux, earth_samples=0), device, repeat)
         row[f"lit ({name})"] = sh.illuminated_fraction(0, h, prm, slopes)
+        row[f"earth_rays_s ({name})"] = best(
+            lambda: sh.shade_elements(0, h, prm, slopes, flux=h.flux, solar=False), device, max(1, repeat // 2))
         row[f"heating_s ({name})"] = best(lambda: h.element_fluxes(prm, slopes), device, repeat)
     return row
 

@@ -6,6 +6,7 @@ thin Python launcher beside its kernels.
 
 - :mod:`.shape`     bilinear and Bogner-Fox-Schmit (Hermite) shape functions, Gauss rules
 - :mod:`.heating`   deformed normals and absorbed solar / albedo / Earth-IR fluxes
+- :mod:`.shadow`    self-shadowing: rays toward the sun and the Earth against the hub + panel mesh
 - :mod:`.thermal`   T0/T1 element capacity, conduction, radiation residual and tangent
 - :mod:`.assembly`  deterministic gather assembly of element blocks into CSR values
 """
