@@ -62,3 +62,19 @@ def test_damping_study(tmp_path):
     assert np.all(np.diff(g) < 0) and g[0] > 0 > g[-1]
     mod.plot(res, tmp_path / "damping_study.png")
     assert (tmp_path / "damping_study.png").stat().st_size > 0
+
+
+def test_hub_shadow_example(tmp_path):
+    """The hub's shadow at a small size: the sunlit share of the cell face falls from ~0.9 to 0 as the sun
+    sinks behind the hub and below the panel's plane; the shaded root stays over 20 K colder than any
+    node of the unshaded panel.  Shading only removes heat, but a shadow edge is a jump in the load
+    and the Galerkin (consistent-capacity) thermal model overshoots beside it on a coarse mesh: the
+    hottest node may gain up to 0.68 K at 8 x 4 (0.25 K at 16 x 8, 0 at 32 x 16; docs/shading.md)."""
+    _with_examples_path()
+    res = load("hub_shadow").main(["--mesh", "8x4", "--t-end", "1500", "--output", str(tmp_path)])
+    assert (tmp_path / "hub_shadow.png").stat().st_size > 0
+    on, off = res["self-shadowing"], res["no self-shadowing"]
+    f = on["panel_illuminated_fraction"][:, 0]
+    assert f[0] > 0.8 and f[-1] == 0.0 and np.all((f >= 0) & (f <= 1))
+    assert np.all(on["temperature_max"] <= off["temperature_max"] + 1.0)
+    assert np.min(on["temperature_min"] - off["temperature_min"]) < -20.0
