@@ -363,6 +363,32 @@ def test_thermal_only_run_records_the_illuminated_fraction(tmp_path):
     assert "sunlit_top" in (tmp_path / "fields.xdmf").read_text()
 
 
+def test_the_rays_see_what_the_heating_sees():
+    """docs/shading.md, the geometry table: in the full model the mesh and the ray origins follow the
+    deflection (a prescribed bend w = kappa x^2/2 toward zenith lifts the panel out of the hub's
+    shadow), with the rigid-thermal (and uncoupled) model the plates stay flat whatever q is: the
+    sunlit indicator is the flat one, bit for bit."""
+    from thermoflex_warp.model import build_model
+    case = load_case("aluminium-plate").override({"orbit.phase_deg": 60.0, "environment.self_shadowing": True})
+    lit = {}
+    for coupling in ("full", "rigid-thermal"):
+        m = build_model(case, "cpu", coupling=coupling)
+        fe = m.structure.bodies[0].fe
+        x = m.meshes[0].nodes[:, 0]
+        full = np.zeros(6 * m.meshes[0].n_nodes)
+        full[0::6], full[1::6] = 0.5 * 0.2 * x ** 2, 0.2 * x
+        h = m.heaters[0]
+        out = []
+        for q in (None, full[fe.free]):
+            _, prm, sl = m.heating(0.0, m.attitude.A0, q)
+            out.append(m.shadow.shade_elements(0, h, prm[0], sl[0], earth_samples=0)[0].numpy()[0].copy())
+        lit[coupling] = out
+    np.testing.assert_array_equal(lit["rigid-thermal"][0], lit["rigid-thermal"][1])
+    np.testing.assert_array_equal(lit["full"][0], lit["rigid-thermal"][0])
+    assert lit["full"][1].sum() > lit["full"][0].sum() + 4          # the bent panel rises into the light
+    assert np.all(lit["full"][1] >= lit["full"][0])
+
+
 def test_coupled_run_with_self_shadowing():
     """The full coupled step shades its fluxes too (a short run; the hub shades part of the panel)."""
     from thermoflex_warp.simulation import Simulation

@@ -65,7 +65,7 @@ class PlateHeating:
         self.set_points(points)
 
     def attach_shadow(self, shadow, index):
-        """Shade the solar fluxes by ``shadow`` (a SelfShadow), this plate being its plate ``index``."""
+        """Shade the solar, albedo and IR fluxes by ``shadow`` (a SelfShadow), this plate being its plate ``index``."""
         self.shadow, self.shadow_index = shadow, int(index)
 
     def _shading(self, params):
