@@ -1,6 +1,7 @@
 """Timing of the self-shadowing ray cast (kernels/shadow.py) at fine meshes, on one device.
 
     PYTHONPATH=. python bench/shadow.py [--device cpu] [--sizes 160x80,224x112,320x160] [--json]
+    PYTHONPATH=. python bench/shadow.py --earth-error     # the Earth-view estimate's error table (docs/shading.md)
 
 The scene is the aluminium-plate case's: the hub box 1.2 m, one 2 m x 1 m plate on the hub's +x
 face with its top face to zenith (hub -z), bent to w = kappa x^2 / 2 (kappa = 0.01 1/m, the mesh
@@ -70,14 +71,58 @@ def run(size, device, repeat):
     return row
 
 
+def earth_error(device="cpu", counts=(16, 32, 64, 128, 256), reference=16384, attitudes=12, seed=1):
+    """The error table of docs/shading.md: |share(N) - share(reference)| x F(gamma)/F(0) over the
+    aluminium-plate geometry (16 x 8, flat), both faces, albedo (exact model) and IR, under nadir and
+    ``attitudes - 1`` random tilts (0.5 rad rms), 500 km."""
+    from thermoflex_warp.kernels.heating import view_factor
+    from thermoflex_warp.rotations import rotvec_to_matrix
+    m = PlateMesh(2.0, 1.0, 16, 8, 2, np.array([0.6, 0.0, 0.0]), plate_axes((1, 0, 0), (0, 0, -1)))
+    h = PlateHeating(m, PLATE, ENV, device)
+    rng = np.random.default_rng(seed)
+    As = [np.eye(3)] + [rotvec_to_matrix(rng.normal(size=3) * 0.5) for _ in range(attitudes - 1)]
+    H = 1.0785
+    sun = np.array([0.5, 0.3, -0.8]) / np.linalg.norm([0.5, 0.3, -0.8])
+    weights, shares = [], {}
+    for A in As:
+        nz = (m.C_BP @ np.array([0, 0, 1.0])) @ (A.T @ np.array([0, 0, 1.0]))
+        F = view_factor(np.array([nz, -nz]), H) * H ** 2
+        weights.append(np.array([F[0], F[1], F[0], F[1]])[:, None, None])
+    for n in tuple(counts) + (reference,):
+        sh = SelfShadow([m], (1.2, 1.2, 1.2), device, earth_samples=n)
+        sh.refit()
+        vals = []
+        for A in As:
+            prm = kh.make_params(R=m.C_BP, sun=sun, nadir=A.T @ np.array([0, 0, 1.0]), f_sun=1.0, albedo_factor=0.8,
+                                 H=H, solar_flux=1361.0, albedo_flux=408.0, ir_flux=237.0, alpha_top=0.92,
+                                 alpha_bottom=0.3, eps_top=0.85, eps_bottom=0.8, eta_top=0.0, eta_bottom=0.0,
+                                 albedo_exact=1)
+            vals.append(sh.shade_elements(0, h, prm, solar=False, earth_samples=n)[1].numpy().copy())
+        shares[n] = np.array(vals)
+    W = np.array(weights)
+    ref = shares[reference]
+    rows = []
+    for n in counts:
+        e = np.abs(shares[n] - ref) * W
+        rows.append({"samples": n, "max": float(e.max()), "rms": float(np.sqrt(np.mean(e ** 2))),
+                     "p99": float(np.quantile(e, 0.99))})
+    hidden = (1.0 - ref) * W
+    return {"reference": reference, "points": int(ref[0, 0].size), "attitudes": attitudes,
+            "hidden_max": float(hidden.max()), "hidden_mean": float(hidden.mean()), "rows": rows}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--sizes", default="160x80,224x112,320x160")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--earth-error", action="store_true", help="the Earth-view estimate's error table instead")
     a = ap.parse_args(argv)
     device = resolve_device(a.device)
+    if a.earth_error:
+        print(json.dumps(earth_error(device), indent=2))
+        return
     rows = [run(tuple(int(v) for v in s.split("x")), device, a.repeat) for s in a.sizes.split(",")]
     if a.json:
         print(json.dumps({"device": str(wp.get_device(device)), "rows": rows}, indent=2))
