@@ -336,7 +336,8 @@ def test_self_shadowing_key():
 def test_thermal_only_run_records_the_illuminated_fraction(tmp_path):
     """aluminium-plate (plate beside the hub's +x face, top face to zenith) before sunset: the hub
     shades part of the panel; panel_illuminated_fraction (time, plate) in [0, 1] with its unit and
-    shape in summary.json; the element sunlit shares are ParaView cell data; the Earth view of the
+    shape in summary.json; the element sunlit shares are ParaView cell data and the quadrature points
+    a point series of their own (shadow_points.xdmf); the Earth view of the
     nadir face near the root is partly hidden by the hub (albedo and IR lower there, never higher);
     without the key the run has neither array."""
     import json
@@ -359,8 +360,17 @@ def test_thermal_only_run_records_the_illuminated_fraction(tmp_path):
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["arrays"]["panel_illuminated_fraction"]["unit"] == "-"
     assert s["arrays"]["panel_illuminated_fraction"]["shape"] == "(time, plate)"
+    q = on["quadrature_sunlit_plate0"]                           # (time, element, point, 2)
+    assert q.shape == (len(on["time"]), 32, 4, 2) and set(np.unique(q)) <= {0.0, 1.0}
+    np.testing.assert_allclose(on["element_sunlit_plate0"], q.mean(axis=2), rtol=0, atol=1e-15)
     pytest.importorskip("meshio")
     assert "sunlit_top" in (tmp_path / "fields.xdmf").read_text()
+    import meshio
+    with meshio.xdmf.TimeSeriesReader(str(tmp_path / "shadow_points.xdmf")) as rd:
+        pts, cells = rd.read_points_cells()
+        _, pdata, _ = rd.read_data(len(on["time"]) - 1)
+    assert pts.shape == (32 * 4, 3) and np.all(pts[:, 0] > 0.6)          # on the panel, beside the hub's +x face
+    np.testing.assert_array_equal(pdata["sunlit_top"], q[-1, :, :, 0].ravel())
 
 
 def test_the_rays_see_what_the_heating_sees():

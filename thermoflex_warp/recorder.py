@@ -48,10 +48,21 @@ class RecordPoint:
         return np.array([m.shadow.illuminated_fraction(i, h, p, sl, m.case.plates[i].cell_face)
                          for i, (h, p, sl) in enumerate(zip(m.heaters, params, slopes))])
 
+    @cached_property
+    def _sunlit(self):
+        return {}
+
+    def quadrature_sunlit(self, i):
+        """(element, point, 2) sunlit indicator of the (top, bottom) face at each quadrature point of plate i."""
+        if i not in self._sunlit:
+            _, params, slopes = self._heating
+            lit = self.model.shadow.shade_elements(i, self.model.heaters[i], params[i], slopes[i], earth_samples=0)[0]
+            self._sunlit[i] = np.transpose(lit.numpy(), (2, 1, 0)).copy()
+        return self._sunlit[i]
+
     def element_sunlit(self, i):
         """(element, 2) sunlit share of each element's (top, bottom) face of plate i [-] (self-shadowing on)."""
-        _, params, slopes = self._heating
-        return self.model.shadow.element_sunlit(i, self.model.heaters[i], params[i], slopes[i])
+        return np.einsum("eqf,q->ef", self.quadrature_sunlit(i), self.mesh(i).quadrature[1])
 
     def element_fluxes(self, i):
         _, params, slopes = self._heating

@@ -9,10 +9,70 @@ cell data the absorbed fluxes [W/m^2] (element means of the quadrature values) a
 ``[environment] self_shadowing``, ``sunlit_top`` / ``sunlit_bottom`` [-]: the share of each element's
 face that the sun reaches past the hub and the panels (its quadrature points' rays; 0 = shadowed
 or facing away; in steps of the quadrature weights, 1/4 for the 2 x 2 rule).
+
+With self-shadowing, :func:`write_shadow_points` also writes ``shadow_points.xdmf`` (+ HDF5): the
+quadrature points of every plate as vertices at their deformed position in hub axes [m]
+(bilinear in the element's corners), point data ``sunlit_top``, ``sunlit_bottom`` (1 lit, 0
+shadowed or facing away) and ``displacement`` [m, hub axes]: the points the rays start from.
 """
 import numpy as np
 
 from ..constants import FACE_FLUX_NAMES
+
+
+def _in_folder_of(path, write):
+    """Run write(file name) with the working directory at path's folder (meshio writes the .h5
+    beside the working directory, not beside the .xdmf)."""
+    import os
+    from pathlib import Path
+    path = Path(path).resolve()
+    here = os.getcwd()
+    os.chdir(path.parent)
+    try:
+        write(path.name)
+    finally:
+        os.chdir(here)
+    return path
+
+
+def write_shadow_points(results, path):
+    """Write the sunlit indicator of every quadrature point as an XDMF time series of vertices;
+    returns the path, or None without meshio or without the arrays."""
+    try:
+        import meshio
+    except ImportError:
+        return None
+    a = results.arrays
+    plates = sorted(int(k[len("quadrature_sunlit_plate"):]) for k in a if k.startswith("quadrature_sunlit_plate"))
+    if not plates or any(f"mesh_cells_plate{i}" not in a or f"mesh_quadrature_plate{i}" not in a for i in plates):
+        return None
+    weights, points0 = {}, []
+    for i in plates:
+        s, t = a[f"mesh_quadrature_plate{i}"].T
+        W = np.stack([(1 - s) * (1 - t), s * (1 - t), s * t, (1 - s) * t], axis=1)        # (point, corner)
+        weights[i] = W
+        X = a[f"mesh_nodes_plate{i}"][a[f"mesh_cells_plate{i}"]]                         # (element, corner, 3)
+        points0.append(np.einsum("qk,ekd->eqd", W, X).reshape(-1, 3))
+    points0 = np.vstack(points0)
+    vertices = np.arange(points0.shape[0]).reshape(-1, 1)
+
+    def write(name):
+        with meshio.xdmf.TimeSeriesWriter(name) as w:
+            w.write_points_cells(points0, [("vertex", vertices)])
+            for k, t in enumerate(a["time"]):
+                lit = np.vstack([a[f"quadrature_sunlit_plate{i}"][k].reshape(-1, 2) for i in plates])
+                disp = []
+                for i in plates:
+                    cells = a[f"mesh_cells_plate{i}"]
+                    key = f"nodal_displacement_plate{i}"
+                    if key in a:
+                        d = a[key][k] @ a[f"mesh_axes_plate{i}"].T                         # plate -> hub axes
+                        disp.append(np.einsum("qk,ekd->eqd", weights[i], d[cells]).reshape(-1, 3))
+                    else:
+                        disp.append(np.zeros((cells.shape[0] * weights[i].shape[0], 3)))
+                w.write_data(float(t), point_data={"sunlit_top": lit[:, 0], "sunlit_bottom": lit[:, 1],
+                                                   "displacement": np.vstack(disp)})
+    return _in_folder_of(path, write)
 
 
 def write_xdmf(results, path):
@@ -32,16 +92,7 @@ def write_xdmf(results, path):
         offs += a[f"mesh_nodes_plate{i}"].shape[0]
     points0 = np.vstack(pts)
     quads = np.vstack(cells)
-    import os
-    from pathlib import Path
-    path = Path(path).resolve()
-    here = os.getcwd()
-    os.chdir(path.parent)          # meshio writes the .h5 beside the working directory, not the .xdmf
-    try:
-        _write_series(meshio, path.name, a, plates, points0, quads)
-    finally:
-        os.chdir(here)
-    return path
+    return _in_folder_of(path, lambda name: _write_series(meshio, name, a, plates, points0, quads))
 
 
 def _write_series(meshio, name, a, plates, points0, quads):

@@ -106,6 +106,15 @@ ARRAYS = {
                                      "face of plate i, from its quadrature points' rays (self-shadowing on; the "
                                      "Earth's shadow apart)", THERMAL, lambda r, i: r.element_sunlit(i),
                                      per_plate=True, option="fields", applies=lambda model, i: model.shadow is not None),
+    "quadrature_sunlit_plate{i}": Array("-", "(time, element, point, 2)", "sunlit indicator of the (top, bottom) "
+                                        "face at each quadrature point of plate i: 1 lit, 0 shadowed or facing away "
+                                        "(self-shadowing on; the Earth's shadow apart)", THERMAL,
+                                        lambda r, i: r.quadrature_sunlit(i), per_plate=True, option="fields",
+                                        applies=lambda model, i: model.shadow is not None),
+    "mesh_quadrature_plate{i}": Array("-", "(point, 2)", "reference coordinates (s, t) in [0, 1]^2 of the quadrature "
+                                      "points in each element of plate i (corner 0 at (0, 0), counter-clockwise)",
+                                      value=lambda r, i: r.mesh(i).quadrature[0], per_plate=True, option="fields",
+                                      static=True, applies=lambda model, i: model.shadow is not None),
     "nodal_displacement_plate{i}": Array("m", "(time, node, 3)", "(u, v, w) at each node of plate i, plate axes",
                                          MECHANICAL, lambda r, i: r.nodal_displacement(i), per_plate=True,
                                          option="fields"),
@@ -246,6 +255,8 @@ class Results:
             views.append(("summary.png", lambda p: summary_figure(self, p)))
             if any(k.startswith("mesh_nodes_plate") for k in self.arrays):
                 views.append(("fields.xdmf", self._write_fields))
+            if any(k.startswith("quadrature_sunlit_plate") for k in self.arrays):
+                views.append(("shadow_points.xdmf", self._write_shadow_points))
         t = self.arrays.get("time")
         info = {"final": bool(final), "completed": bool(self.meta.get("completed", final)),
                 "t": float(state.t) if state is not None else float(t[-1]) if t is not None and t.size else 0.0,
@@ -253,6 +264,13 @@ class Results:
                 "records": int(t.size) if t is not None else 0}
         write_round(d, writers, info, views)
         return d
+
+    def _write_shadow_points(self, path):
+        from .fields import write_shadow_points
+        if write_shadow_points(self, path) is None:
+            import warnings
+            warnings.warn("output.fields: meshio is not installed, so no shadow_points.xdmf; the sunlit "
+                          "points are in results.npz (quadrature_sunlit_plate*)")
 
     def _write_fields(self, path):
         from .fields import write_xdmf
