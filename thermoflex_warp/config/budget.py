@@ -186,6 +186,8 @@ def estimate(case, kind="coupled", t_end=None, t0=0.0, available=None) -> Budget
             nT += nf * nodes
             nnz += nf * nf * pairs
             field_values += nf * nodes + 6 * elements
+            if getattr(case.environment, "self_shadowing", False):
+                field_values += 10 * elements       # sunlit shares (2 an element) and points (2 x 2 x 2)
         if structural:
             nS += free
             nnz += 36 * pairs
