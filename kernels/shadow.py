@@ -1,4 +1,4 @@
-"""Self-shadowing: rays toward the sun against one ``wp.Mesh`` of the hub box and every plate.
+"""Self-shadowing: rays toward the sun and the Earth against one ``wp.Mesh`` of the hub box and every plate.
 
 The mesh lives in hub axes [m]: the hub box (8 vertices, 12 triangles, centred on the hub's
 centre of mass) and each plate's node grid (two triangles an element, split along the diagonal
@@ -24,9 +24,10 @@ kernel's output (rows 0 and 1 of ``flux``) are multiplied by them.
 Earth view (:func:`earth_view_shares`): per point, ``n_earth`` rays toward the visible Earth disc
 estimate the share of each face's albedo and IR view factor that the hub and the panels leave
 (``view[4, q, e]``: albedo top, bottom, IR top, bottom); with ``apply`` flux rows 2..5 are
-multiplied by them.  The mesh is float32 (Warp's
-``wp.Mesh``): positions are computed in float64 and cast for the query only.  Penumbra-free: a
-point is lit or not.
+multiplied by them.
+
+The mesh is float32 (Warp's ``wp.Mesh``): positions are computed in float64 and cast for the
+query only.  Penumbra-free: a point is lit or not.  docs/shading.md has the method and its limits.
 """
 import warp as wp
 
