@@ -336,12 +336,17 @@ class OrbitSection:
 
 @dataclass(frozen=True, kw_only=True)
 class EnvironmentSection:
-    """[environment]: solar flux S, albedo factor A_E, Earth IR exitance J_E, the albedo model."""
+    """[environment]: solar flux S, albedo factor A_E, Earth IR exitance J_E, the albedo model, self-shadowing."""
     solar_flux: float = _f(1361.0, FLUX)
     albedo: float = _f(0.30, fraction())
     earth_ir: float = _f(237.0, FLUX)
     fluxes: tuple = _f(FLUX_NAMES, flux_list)
     albedo_model: str = _f("cosine", choice("exact", "cosine"))
+    #: the hub box and the plates shade the plates' sunlight (ray casting, docs/shading.md)
+    self_shadowing: bool = _f(False, boolean)
+    #: rays a point toward the visible Earth for the albedo / IR view that the hub and panels hide
+    #: (self_shadowing on; 0: no Earth-view correction)
+    earth_view_samples: int = _f(64, int_within(0, 4096, "rays a point"))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -32,7 +32,8 @@ class Array:
     that several arrays share computed once).  ``per_plate``: one array a plate, named with its
     index for ``{i}``, ``value(r, i)``.  ``option = "fields"``: only with ``[output] fields``.
     ``static``: written once (no time axis), ``value(r, i)`` of the model alone.  ``applies``:
-    a per-plate row only for the plates where ``applies(model, i)`` is true."""
+    a per-plate row only for the plates where ``applies(model, i)`` is true (a row of the whole
+    model only where ``applies(model, 0)`` is)."""
 
     unit: str
     shape: str
@@ -70,6 +71,11 @@ ARRAYS = {
                                value=lambda r: r.iterations, dtype="int32"),
     "illumination": Array("-", "(time,)", "illuminated fraction of the solar disc (0 umbra, 1 sunlit)",
                           THERMAL, lambda r: r.environment.f_sun),
+    "panel_illuminated_fraction": Array("-", "(time, plate)", "sunlit share of each plate's cell-face area: the "
+                                        "face faces the sun and neither the hub box nor a panel hides it (ray "
+                                        "cast per quadrature point; the Earth's shadow is `illumination`, apart)",
+                                        THERMAL, lambda r: r.panel_illuminated_fraction,
+                                        applies=lambda model, i: model.shadow is not None),
     "tip_temperature_mean": Array("K", "(time, plate)", "T0 at the free-edge midpoint", THERMAL,
                                   lambda r: r.tip_T0),
     "tip_temperature_difference": Array("K", "(time, plate)", "T_top - T_bottom = h T1 at the free-edge midpoint",
@@ -96,6 +102,19 @@ ARRAYS = {
     "element_flux_plate{i}": Array("W/m^2", "(time, element, 6)",
                                    "absorbed fluxes, element means: solar, albedo, IR x (top, bottom), plate i",
                                    THERMAL, lambda r, i: r.element_fluxes(i), per_plate=True, option="fields"),
+    "element_sunlit_plate{i}": Array("-", "(time, element, 2)", "sunlit share of each element's (top, bottom) "
+                                     "face of plate i, from its quadrature points' rays (self-shadowing on; the "
+                                     "Earth's shadow apart)", THERMAL, lambda r, i: r.element_sunlit(i),
+                                     per_plate=True, option="fields", applies=lambda model, i: model.shadow is not None),
+    "quadrature_sunlit_plate{i}": Array("-", "(time, element, point, 2)", "sunlit indicator of the (top, bottom) "
+                                        "face at each quadrature point of plate i: 1 lit, 0 shadowed or facing away "
+                                        "(self-shadowing on; the Earth's shadow apart)", THERMAL,
+                                        lambda r, i: r.quadrature_sunlit(i), per_plate=True, option="fields",
+                                        applies=lambda model, i: model.shadow is not None),
+    "mesh_quadrature_plate{i}": Array("-", "(point, 2)", "reference coordinates (s, t) in [0, 1]^2 of the quadrature "
+                                      "points in each element of plate i (corner 0 at (0, 0), counter-clockwise)",
+                                      value=lambda r, i: r.mesh(i).quadrature[0], per_plate=True, option="fields",
+                                      static=True, applies=lambda model, i: model.shadow is not None),
     "nodal_displacement_plate{i}": Array("m", "(time, node, 3)", "(u, v, w) at each node of plate i, plate axes",
                                          MECHANICAL, lambda r, i: r.nodal_displacement(i), per_plate=True,
                                          option="fields"),
@@ -236,6 +255,8 @@ class Results:
             views.append(("summary.png", lambda p: summary_figure(self, p)))
             if any(k.startswith("mesh_nodes_plate") for k in self.arrays):
                 views.append(("fields.xdmf", self._write_fields))
+            if any(k.startswith("quadrature_sunlit_plate") for k in self.arrays):
+                views.append(("shadow_points.xdmf", self._write_shadow_points))
         t = self.arrays.get("time")
         info = {"final": bool(final), "completed": bool(self.meta.get("completed", final)),
                 "t": float(state.t) if state is not None else float(t[-1]) if t is not None and t.size else 0.0,
@@ -243,6 +264,13 @@ class Results:
                 "records": int(t.size) if t is not None else 0}
         write_round(d, writers, info, views)
         return d
+
+    def _write_shadow_points(self, path):
+        from .fields import write_shadow_points
+        if write_shadow_points(self, path) is None:
+            import warnings
+            warnings.warn("output.fields: meshio is not installed, so no shadow_points.xdmf; the sunlit "
+                          "points are in results.npz (quadrature_sunlit_plate*)")
 
     def _write_fields(self, path):
         from .fields import write_xdmf
