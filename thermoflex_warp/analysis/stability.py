@@ -244,8 +244,13 @@ class StabilityModel:
         return A
 
     def eigen(self, a_M, b_K, ratios=None):
+        """(all eigenvalues, the oscillatory ones) of :meth:`system`.  Oscillatory: |Im| above 1e-9 of the
+        eigenvalue's own modulus (LAPACK gives real eigenvalues of a real matrix an exact zero imaginary
+        part).  Not relative to the spectrum's largest modulus: with b_K ~ 0.06 s the overdamped top
+        modes of a fine mesh reach |lambda| ~ b_K w_max^2 ~ 1e9 1/s, and such a floor dropped the flutter
+        mode (0.49 rad/s) at 32 x 8 -- the critical b_K there came out 10 % low until issue 16."""
         lam = np.linalg.eigvals(self.system(a_M, b_K, ratios))
-        osc = lam[np.abs(lam.imag) > 1e-9 * max(np.abs(lam).max(), 1.0)]
+        osc = lam[np.abs(lam.imag) > 1e-9 * np.abs(lam)]
         return lam, osc
 
     # ------------------------------------------------------------------ single mode
