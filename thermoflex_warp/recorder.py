@@ -120,6 +120,14 @@ class RecordPoint:
         return st.bodies[i].nodal(st.split(self.state.q)[i])[:, [4, 5, 0]].copy()
 
     @cached_property
+    def root_loads(self):
+        """(forces (plate, 3) [N], moments (plate, 3) [N m]) the hub applies to the plates at their roots,
+        plate axes (Structure.root_loads)."""
+        m, s = self.model, self.state
+        ext = m.loads.on_plates(s.t, s.q) if m.loads is not None else None
+        return m.structure.root_loads(s.A, s.Rdd, s.w, s.wd, s.q, s.qd, s.qdd, ext)
+
+    @cached_property
     def _momenta(self):
         s = self.state
         return self.model.structure.momenta(s.A, s.R, s.Rd, s.w, s.q, s.qd)

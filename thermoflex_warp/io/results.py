@@ -57,6 +57,10 @@ ARRAYS = {
     "time": Array("s", "(time,)", "time since the start of the run", value=lambda r: r.t),
     "tip_deflection": Array("m", "(time, plate)", "normal deflection at the free-edge midpoint, plate axes",
                             MECHANICAL, lambda r: r.tip_deflections),
+    "root_force": Array("N", "(time, plate, 3)", "force the hub applies to each plate (a one-panel wing) at its "
+                        "root, plate axes", MECHANICAL, lambda r: r.root_loads[0]),
+    "root_moment": Array("N m", "(time, plate, 3)", "moment the hub applies to each plate at its root, about the "
+                         "root point, plate axes", MECHANICAL, lambda r: r.root_loads[1]),
     "attitude_quaternion": Array("-", "(time, 4)", "[x, y, z, w], scalar last, maps hub axes to inertial axes",
                                  value=lambda r: r.quaternion),
     "angular_velocity": Array("rad/s", "(time, 3)", "hub angular velocity, hub axes", value=lambda r: r.angular_velocity),

@@ -86,3 +86,22 @@ class CaseLoads:
                 QR += A @ CF
                 Qw += np.cross(u_bar, CF)
         return QR, Qw, Qq
+
+    def on_plates(self, t, q):
+        """Per plate (force [N], moment about the hub origin [N m]), hub axes, of the plate_force loads
+        at time t (the root loads' external part, Structure.root_loads)."""
+        st = self.st
+        out = [(np.zeros(3), np.zeros(3)) for _ in st.bodies]
+        for k, ld in enumerate(self.loads):
+            p = profile(ld, t)
+            if ld.type != "plate_force" or p == 0.0:
+                continue
+            i = ld.plate
+            b = st.bodies[i]
+            N, x0 = self.points[k]
+            lo, hi = st.offsets[i], st.offsets[i + 1]
+            CF = b.C @ (ld.amplitude * p * np.asarray(ld.direction))
+            u_bar = b.root + b.C @ (x0 + N @ q[lo:hi])
+            F, M = out[i]
+            out[i] = (F + CF, M + np.cross(u_bar, CF))
+        return out

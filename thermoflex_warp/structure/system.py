@@ -316,6 +316,37 @@ class Structure:
         return np.concatenate([b.project(b.fe.thermal_load(T)[b.fe.free]) for b, T in zip(self.bodies, T_plates)])
 
     # ------------------------------------------------------------------ outputs
+    def root_loads(self, A, Rdd, w, wd, q, qd, qdd, external=None):
+        """(forces [N], moments [N m]), each (n_plates, 3) in plate axes: the load the hub applies to
+        each plate at its root, the moment about the root point r_root.  From each plate's own momentum
+        balance in the floating frame (docs/structure.md, 'Root loads'), a_hub = A^T R'' (hub axes):
+
+            F   = m a_hub + w' x S + w x (w x S) + 2 w x (Sb q') + Sb q''                    - F_ext
+            M_O = S x a_hub + I w' + w x (I w) + 2 int rho u x (w x u') + M_wf q''          - M_ext,O
+            M_root = M_O - r_root x F
+
+        (S, I, M_wf, Sb the plate's first moment, inertia about the hub origin, rotation and translation
+        couplings; thermal loads are internal and do not appear).  ``external``: per plate (F_ext, M_ext,O)
+        in hub axes (CaseLoads.on_plates) or None."""
+        a_hub = np.asarray(A).T @ np.asarray(Rdd)
+        forces, moments = [], []
+        for k, (b, qp, qdp, qddp) in enumerate(zip(self.bodies, self.split(q), self.split(qd), self.split(qdd))):
+            B = b.B(qp)
+            S = b.first_moment(qp)
+            I = b.inertia(qp, B)
+            Sb = b.translation_coupling()
+            F = (b.mass * a_hub + np.cross(wd, S) + np.cross(w, np.cross(w, S)) + 2.0 * np.cross(w, Sb @ qdp)
+                 + Sb @ qddp)
+            M = (np.cross(S, a_hub) + I @ wd + np.cross(w, I @ w) + b.gyroscopic_moment(w, qdp, B)
+                 + b.rotation_coupling(B) @ qddp)
+            if external is not None:
+                F = F - external[k][0]
+                M = M - external[k][1]
+            M = M - np.cross(b.root, F)
+            forces.append(b.C.T @ F)
+            moments.append(b.C.T @ M)
+        return np.array(forces), np.array(moments)
+
     def tip_deflections(self, q):
         """Normal deflection w at each plate's free-edge midpoint [m, plate axes] (BFS interpolation)."""
         out = []
