@@ -27,6 +27,8 @@ sys.path.insert(0, str(HERE))
 from runs import RESUMED, RUNS, run  # noqa: E402
 
 RTOL = 1e-12
+#: result arrays added after the references were written (new outputs; the old arrays must not change)
+ADDED = {"root_force", "root_moment"}        # issue 17 item 4
 
 
 @pytest.mark.parametrize("name", [*RUNS, *RESUMED])
@@ -34,7 +36,7 @@ def test_results_equal_the_reference(name, tmp_path):
     with np.load(HERE / "reference" / f"{name}.npz") as z:
         ref = {k: z[k] for k in z.files}
     got = run(name, tmp_path)
-    assert set(got) == set(ref), name
+    assert set(got) - ADDED == set(ref), name
     for k, b in ref.items():
         a = np.asarray(got[k])
         assert a.shape == b.shape and a.dtype == b.dtype, k
