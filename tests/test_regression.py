@@ -28,7 +28,7 @@ from runs import RESUMED, RUNS, run  # noqa: E402
 
 RTOL = 1e-12
 #: result arrays added after the references were written (new outputs; the old arrays must not change)
-ADDED = {"root_force", "root_moment"}        # issue 17 item 4
+ADDED = {"root_force", "root_moment", "cell_pointing_error_deg"}        # issue 17 item 4
 
 
 @pytest.mark.parametrize("name", [*RUNS, *RESUMED])

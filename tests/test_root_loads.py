@@ -81,3 +81,16 @@ def test_root_loads_are_in_the_results():
     assert res["root_force"].shape == (len(res["time"]), 1, 3)
     assert res["root_moment"].shape == (len(res["time"]), 1, 3)
     assert np.all(np.isfinite(res["root_moment"]))
+
+
+@pytest.mark.parametrize("initial, cell_face, expected", [(None, "top", 80.0), (None, "bottom", 100.0),
+                                                          ("sun", "top", 0.0)])
+def test_cell_pointing_error(initial, cell_face, expected):
+    """`cell_pointing_error_deg` = acos(n_cells . s): the thermal-flutter hub is turned 80 deg about +y from
+    sun-pointing (the sun 10 deg above the top face: 80 deg; cells on the bottom face: 100 deg); held
+    sun-pointing ("sun": hub +z, the plate's normal, at the sun) the cells face it (0 deg), to round-off."""
+    over = {"plate.0.mesh": [8, 2], "plate.0.cell_face": cell_face}
+    if initial is not None:
+        over["attitude.initial"] = initial
+    res = tf.Simulation(tf.load_case("thermal-flutter").override(over)).run(t_end=0.2, progress=False)
+    np.testing.assert_allclose(res["cell_pointing_error_deg"][:, 0], expected, atol=1e-6)

@@ -40,6 +40,18 @@ class RecordPoint:
         _, params, slopes = self._heating
         return np.array([h.point_fluxes(p, sl)[0] for h, p, sl in zip(self.model.heaters, params, slopes)])
 
+    @property
+    def cell_pointing_error_deg(self):
+        """(plate,) angle [deg] between each plate's cell-face normal (undeformed, the computed attitude)
+        and the sun direction: 0 sun-pointing cells, 90 edge-on, 180 the cells turned away."""
+        m, s = self.model, self.state
+        sun = np.asarray(self.environment.sun, dtype=float)
+        out = []
+        for mesh, pl in zip(m.meshes, m.case.plates):
+            n = s.A @ mesh.C_BP[:, 2] * (1.0 if pl.cell_face == "top" else -1.0)
+            out.append(np.degrees(np.arccos(np.clip(n @ sun / np.linalg.norm(sun), -1.0, 1.0))))
+        return np.array(out)
+
     @cached_property
     def panel_illuminated_fraction(self):
         """(plate,) sunlit share of each plate's cell-face area [-] (self-shadowing on)."""

@@ -12,7 +12,7 @@ def _shade_eclipse(ax, t, illum):
 
 
 def summary_figure(results, path):
-    """Tip deflection (if any), tip temperatures and difference, absorbed fluxes by source, the
+    """Tip deflection and root bending moment (if any), tip temperatures and difference, absorbed fluxes by source, the
     sunlit share of each cell face (self-shadowing on) and attitude error against time, with the
     shadow shaded."""
     import matplotlib
@@ -27,6 +27,8 @@ def summary_figure(results, path):
     panels = []
     if "tip_deflection" in a:
         panels.append("deflection")
+    if "root_moment" in a:
+        panels.append("root")
     if "tip_temperature_mean" in a:
         panels += ["temperature", "difference", "flux"]
     if "panel_illuminated_fraction" in a:
@@ -43,6 +45,11 @@ def summary_figure(results, path):
             if kind == "deflection":
                 ax.plot(ts, a["tip_deflection"][:, p] * 1e3, label=lab)
                 ax.set_ylabel("tip deflection\n[mm]")
+            elif kind == "root":
+                # the bending moment about the plate's y axis (span x, normal z): the one thermal
+                # bending and the flutter load the root with
+                ax.plot(ts, a["root_moment"][:, p, 1], label=lab)
+                ax.set_ylabel("root bending\nmoment M_y [N m]")
             elif kind == "temperature":
                 ax.plot(ts, a["tip_temperature_mean"][:, p], label=lab)
                 ax.set_ylabel("tip mean\ntemperature [K]")

@@ -80,6 +80,9 @@ ARRAYS = {
                                         "cast per quadrature point; the Earth's shadow is `illumination`, apart)",
                                         THERMAL, lambda r: r.panel_illuminated_fraction,
                                         applies=lambda model, i: model.shadow is not None),
+    "cell_pointing_error_deg": Array("deg", "(time, plate)", "angle between each plate's cell-face normal "
+                                     "(undeformed plate, computed attitude) and the sun direction", THERMAL,
+                                     lambda r: r.cell_pointing_error_deg),
     "tip_temperature_mean": Array("K", "(time, plate)", "T0 at the free-edge midpoint", THERMAL,
                                   lambda r: r.tip_T0),
     "tip_temperature_difference": Array("K", "(time, plate)", "T_top - T_bottom = h T1 at the free-edge midpoint",
