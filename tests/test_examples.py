@@ -62,3 +62,27 @@ def test_damping_study(tmp_path):
     assert np.all(np.diff(g) < 0) and g[0] > 0 > g[-1]
     mod.plot(res, tmp_path / "damping_study.png")
     assert (tmp_path / "damping_study.png").stat().st_size > 0
+
+
+def test_flux_ablation_day_window():
+    """The day window starts and stays in full sunlight with the sub-satellite point lit (solar zenith
+    ~80 -> ~75 deg over 90 s), where the exact albedo on the Earth-facing cell face exceeds the cosine
+    model's (the comparison the window is for)."""
+    import thermoflex_warp as tf
+    from thermoflex_warp.environment.orbit import Orbit, earth_view_factor
+    from thermoflex_warp.kernels.heating import albedo_cap_factors_host
+    mod = load("flux_ablation")
+    case = tf.load_case("leo-solar-array").override({"orbit.phase_deg": mod.DAY_PHASE})
+    orbit = Orbit.from_case(case)
+    for t in (0.0, 90.0):
+        env = orbit.environment(t)
+        zenith = np.degrees(np.arccos(env.r_hat @ env.sun))
+        assert env.f_sun == 1.0 and 70.0 < zenith < 85.0
+    env = orbit.environment(0.0)
+    x, z = env.velocity / np.linalg.norm(env.velocity), -env.r_hat          # nadir pointing: hub axes
+    a = np.asarray(case.plates[0].normal_axis, dtype=float)
+    n = a[0] * x + a[1] * np.cross(z, x) + a[2] * z
+    n /= np.linalg.norm(n)
+    exact = albedo_cap_factors_host(n, env.r_hat, env.sun, orbit.H)[0, 0]
+    cosine = earth_view_factor(orbit.altitude, np.arccos(n @ z)) * env.albedo_factor
+    assert cosine > 0.05 and exact > 1.2 * cosine
