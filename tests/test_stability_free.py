@@ -145,3 +145,25 @@ def test_stability_cli_attitude_flag(capsys):
     assert out["single_mode_basis"] == "free-floating"
     with pytest.raises(CaseError, match="attitude"):
         StabilityModel("thermal-flutter", attitude="spinning")
+
+
+def test_steady_state_is_converged_and_the_reduced_structure_runs():
+    """The steady state is the fixed point q* = (K + Kg_T(T*))^-1 f_T(T*), T* the steady temperatures of
+    q*'s fluxes, to 1e-10 (the Anderson-accelerated loop; the plain one contracts at only 0.74 a pass
+    here).  The reduced structure (six clamped modes) in the full coupling with a free hub: the first
+    free-floating mode to 2 % of the full model's (measured 1.4 %), the growth to 10 % (8 %: the modal
+    truncation of the thermal load and prestress)."""
+    from thermoflex_warp.fe import linalg
+    import warp as wp
+    case = light_case()
+    m = StabilityModel(case, attitude="free")
+    T, q = m.steady()
+    with wp.ScopedDevice(m.model.device):
+        T2 = m.model.thermal.solve_steady(m.fluxes(q), T)
+    f, Kg = m.model.thermal_loads(T2)
+    g = linalg.solve(m.st.K_ff + Kg, f)
+    assert np.max(np.abs(g - q)) <= 1e-9 * np.max(np.abs(q))
+    full = stability(case, attitude="free")
+    red = stability(light_case(**{"structure.modes": 6}), attitude="free")
+    assert red["frequency_hz"] == pytest.approx(full["frequency_hz"], rel=0.02)
+    assert red["max_growth_rate"] == pytest.approx(full["max_growth_rate"], rel=0.1)

@@ -108,22 +108,46 @@ class StabilityModel:
             F, J = self.model.thermal.residual_tangent(T, self.fluxes(q, A))
         return F, J
 
-    def steady(self, iterations=8):
+    def steady(self, max_iter=60, tol=1e-10, depth=5):
+        """The steady state (T*, q*): q = G(q), G(q) = (K + Kg_T(T))^-1 f_T(T) with T the steady
+        temperatures of the fluxes that q's deformed plates absorb.  Plain iteration converges at the
+        rate of the static loop gain -- 0.74 on thermal-flutter, where the mean temperature's change
+        reaches the bending through the prestress on q*: ~80 iterations to 1e-10 -- and not at all
+        where the gain exceeds 1 (a reduced basis whose prestressed stiffness is near zero), so the
+        iteration is Anderson-accelerated (depth 5).  Converged when |G(q) - q| <= tol |G(q)| (inf-norm);
+        ConvergenceError otherwise."""
+        from ..errors import ConvergenceError
         model = self.model
         q = np.zeros(self.nf)
         T = model.thermal.initial(float(model.case.thermal.initial_temperature))
-        for _ in range(iterations):
+        dF, dG, prev = [], [], None
+        change = np.inf
+        for _ in range(max_iter):
             with wp.ScopedDevice(model.device):
                 T = model.thermal.solve_steady(self.fluxes(q), T)
             f_T, Kg_T = model.thermal_loads(T)
             Kt = self.st.K_ff if Kg_T is None else self.st.K_ff + Kg_T
-            q_new = linalg.solve(Kt, f_T)
-            done = np.max(np.abs(q_new - q)) <= 1e-10 * max(np.max(np.abs(q_new)), 1e-12)
-            q = q_new
-            if done:
-                break
-        self.T, self.q, self.Kt = T, q, Kt
-        return T, q
+            g = linalg.solve(Kt, f_T)
+            r = g - q
+            change = float(np.max(np.abs(r)))
+            if change <= tol * max(float(np.max(np.abs(g))), 1e-12):
+                self.T, self.q, self.Kt = T, g, Kt
+                return T, g
+            if prev is not None:
+                dF.append(r - prev[0])
+                dG.append(g - prev[1])
+                del dF[:-depth], dG[:-depth]
+            prev = (r, g)
+            if dF:
+                gamma = np.linalg.lstsq(np.column_stack(dF), r, rcond=None)[0]
+                q = g - np.column_stack(dG) @ gamma
+            else:
+                q = g
+        raise ConvergenceError(
+            f"the steady sunlit state (temperatures with the static deflection they cause) did not converge in "
+            f"{max_iter} iterations: last change {change:.3e} m (a static thermal divergence, K <= -1, or a "
+            f"reduced basis too poor for the thermal prestress: raise structure.modes or use 0)",
+            t=0.0, quantity="steady deflection")
 
     def operators(self):
         T, q = self.T, self.q
@@ -131,7 +155,10 @@ class StabilityModel:
         self.J_T = J.toarray()
         Rq = np.zeros((self.nt, self.nf))
         if self.deformed:
-            bend = np.flatnonzero(np.concatenate([b.fe.direction[b.fe.free] for b in self.st.bodies]) == 2)
+            if self.st.n_modes > 0:       # the reduced model's coordinates are clamped modes: all of them
+                bend = np.arange(self.nf)
+            else:                         # the full model's out-of-plane dofs (u, v do not tilt the normal)
+                bend = np.flatnonzero(np.concatenate([b.fe.direction[b.fe.free] for b in self.st.bodies]) == 2)
             for j in bend:
                 eps = 1e-7
                 dq = q.copy()
@@ -287,7 +314,10 @@ class StabilityModel:
             n0 = self.st.bodies[0].nf
             Ke, Me = self.K[:n0, :n0], self.M[:n0, :n0]
         lam, V = eigh(Ke, Me, subset_by_index=[0, min(5, n0 - 1)])
-        w_all = np.sqrt(np.maximum(lam, 0.0))
+        if not np.any(lam > 0.0):
+            raise ValueError("the prestressed stiffness has no positive mode among the lowest six: "
+                             "statically unstable (thermal buckling), no single-mode reduction")
+        w_all = np.where(lam > 0.0, np.sqrt(np.abs(lam)), np.inf)      # a negative mode is not oscillatory
         k = int(np.argmin(np.abs(w_all - omega_hint)))
         phi = np.zeros(self.nf)
         phi[:n0] = V[:, k]
