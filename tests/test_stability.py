@@ -90,9 +90,10 @@ def test_damping_above_critical_suppresses_flutter(flutter):
 
 def test_transient_growth_matches_the_analysis(flutter):
     """Coupled transient (full model) started at the steady state plus a small first-mode deflection:
-    the modal amplitude grows as exp(sigma t) with sigma the analysis' largest growth rate.  Over
-    ~5 periods the generalised-alpha error (algorithmic damping ~ (w h)^3, thermal phase ~ (h/tau)^2)
-    and the envelope fit leave 10 %."""
+    the modal amplitude grows as exp(sigma t) with sigma the analysis' largest growth rate.  h = 0.1 s,
+    w h = 0.049: the generalised-alpha algorithmic damping ~(w h)^3 w / 8 ~ 1e-5 1/s (0.2 % of sigma), its
+    period error ~(w h)^2 / 12 = 2e-4, the thermal scheme's phase ~(h/tau)^2 = 2e-3, and the envelope fit
+    over five periods: 2 % (measured 0.02 %, with the steady state converged to 1e-10)."""
     case = load_case("thermal-flutter")
     sim, phi, q_ss = perturbed_steady_run(case)
     M = sim.model.structure.M_ff
@@ -105,7 +106,7 @@ def test_transient_growth_matches_the_analysis(flutter):
     peaks = [i for i in range(1, len(eta) - 1) if abs(eta[i]) >= abs(eta[i - 1]) and abs(eta[i]) >= abs(eta[i + 1])
              and t[i] > 3.0]
     sigma = np.polyfit(t[peaks], np.log(np.abs(eta[peaks])), 1)[0]
-    assert sigma == pytest.approx(flutter["max_growth_rate"], rel=0.1)
+    assert sigma == pytest.approx(flutter["max_growth_rate"], rel=0.02)
 
 
 def test_stability_cli_json_and_shadow_refusal(capsys):
