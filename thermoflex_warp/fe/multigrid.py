@@ -1,0 +1,348 @@
+"""Geometric multigrid for the clamped plate stiffness K_ff (issue 18 item 1, first increment).
+
+Grids: a hierarchy of PlateMesh grids by halving both element counts while both are even and the
+grid is larger than the coarsest size (``coarsest_nodes``); an odd count stops the halving there
+(the non-nested interpolation is a later increment).
+
+Prolongation (:func:`prolongation`): exact for the nested spaces.  The coarse BFS bicubic
+Hermite interpolant of w is evaluated (value, d/dx, d/dy, d2/dxdy) at the fine nodes -- the
+tensor product of the 1-D cubic Hermite prolongation of (value, slope) pairs, so the fine w is
+the coarse w -- and u, v by bilinear interpolation.  Since the fine space contains the coarse
+one and the element integrals are exact, ``P^T K_fine P`` is the coarse grid's own assembly.
+
+Operators on the device: warp.sparse BSR matrices of 6 x 6 nodal blocks (w, w_x, w_y, w_xy,
+u, v), vectors of ``vec6d`` per node.  The root supports are kept in the 6 x 6 block structure
+by the identity trick: a fixed dof's row and column are zeroed and its diagonal set to 1 (the
+free-dof block of that matrix is K_ff; a right-hand side that is zero at the fixed dofs keeps
+the solution there zero); P has its fixed rows (fine) and columns (coarse) zeroed.  Coarse
+operators are Galerkin products ``P^T A P`` by ``bsr_mm`` (plus 1 on the fixed diagonal).
+
+Smoother: Chebyshev (default, degree 2) or damped Jacobi on the block-Jacobi-scaled operator
+D^-1 A, D the 6 x 6 nodal diagonal blocks (the slope dofs have other scales than w: scalar
+Jacobi does badly).  The largest eigenvalue of D^-1 A is estimated once per level by a few
+power iterations.  The same polynomial before and after the coarse correction keeps the V-cycle
+symmetric positive definite, so it preconditions CG.  Coarsest grid: a dense inverse (host
+Cholesky), stored as a dense BSR matrix and applied by ``bsr_mv`` on the device.
+
+Setup (block inverses, lambda_max, the coarsest inverse) runs on the host; the cycle and the CG
+are Warp operations on ``device`` ("cpu" or "cuda:0", the same code).
+"""
+import numpy as np
+import scipy.sparse as sp
+import warp as wp
+import warp.sparse as wps
+
+from ..kernels import multigrid as km
+
+mat66d = km.mat66d
+vec6d = km.vec6d
+
+
+# ------------------------------------------------------------------ prolongation (host)
+def hermite_prolongation_1d(n_c: int, h_c: float) -> sp.csr_matrix:
+    """(2 (2 n_c + 1), 2 (n_c + 1)): fine (value, slope) pairs of the coarse C1 piecewise cubic
+    Hermite interpolant (coarse spacing h_c [m]); index 2 node + (0 value, 1 slope)."""
+    r, c, v = [], [], []
+    for k in range(n_c + 1):                         # fine node 2k is coarse node k
+        for d in range(2):
+            r.append(2 * (2 * k) + d); c.append(2 * k + d); v.append(1.0)
+    for k in range(n_c):                             # fine node 2k + 1: the midpoint s = 1/2
+        f, c0, c1 = 2 * (2 * k + 1), 2 * k, 2 * (k + 1)
+        # value: H0 = 1/2, H1 = h/8 (slope dof of node 0), 1/2, -h/8
+        r += [f] * 4; c += [c0, c0 + 1, c1, c1 + 1]; v += [0.5, h_c / 8, 0.5, -h_c / 8]
+        # slope: dH/dx at s = 1/2: -3/(2h), -1/4, 3/(2h), -1/4
+        r += [f + 1] * 4; c += [c0, c0 + 1, c1, c1 + 1]; v += [-1.5 / h_c, -0.25, 1.5 / h_c, -0.25]
+    return sp.csr_matrix((v, (r, c)), shape=(2 * (2 * n_c + 1), 2 * (n_c + 1)))
+
+
+def linear_prolongation_1d(n_c: int) -> sp.csr_matrix:
+    """(2 n_c + 1, n_c + 1): linear interpolation at the fine nodes."""
+    r, c, v = list(range(0, 2 * n_c + 1, 2)), list(range(n_c + 1)), [1.0] * (n_c + 1)
+    for k in range(n_c):
+        r += [2 * k + 1] * 2; c += [k, k + 1]; v += [0.5, 0.5]
+    return sp.csr_matrix((v, (r, c)), shape=(2 * n_c + 1, n_c + 1))
+
+
+def prolongation(coarse) -> sp.csr_matrix:
+    """Full-dof P (6 n_fine, 6 n_coarse) from the PlateMesh ``coarse`` to the grid halved from it
+    in both directions (2 nx, 2 ny): BFS Hermite for (w, w_x, w_y, w_xy), bilinear for u, v."""
+    nx, ny = coarse.nx, coarse.ny
+    nfx, ncx = 2 * nx + 1, nx + 1                    # fine / coarse nodes along x
+    Hx, Hy = hermite_prolongation_1d(nx, coarse.a), hermite_prolongation_1d(ny, coarse.b)
+    B = sp.kron(Hy, Hx, format="coo")                # rows (2 jf + dy) * 2 nfx + (2 if + dx)
+    ry, rx = np.divmod(B.row, 2 * nfx)
+    cy, cx = np.divmod(B.col, 2 * ncx)
+    row = 6 * (rx // 2 + nfx * (ry // 2)) + (rx % 2) + 2 * (ry % 2)      # dof = dx + 2 dy
+    col = 6 * (cx // 2 + ncx * (cy // 2)) + (cx % 2) + 2 * (cy % 2)
+    L = sp.kron(linear_prolongation_1d(ny), linear_prolongation_1d(nx), format="coo")  # node -> node
+    rows = np.concatenate([row, 6 * L.row + 4, 6 * L.row + 5])
+    cols = np.concatenate([col, 6 * L.col + 4, 6 * L.col + 5])
+    vals = np.concatenate([B.data, L.data, L.data])
+    n_f, n_c = nfx * (2 * ny + 1), ncx * (ny + 1)
+    return sp.csr_matrix((vals, (rows, cols)), shape=(6 * n_f, 6 * n_c))
+
+
+def fixed_mask(mesh, root_inplane="determinate") -> np.ndarray:
+    """(n_nodes, 6) bool: the root supports of PlateFE (w, w_x, w_y, w_xy along the root; u, v
+    by ``root_inplane``), the same rule as PlateFE.free."""
+    fixed = np.zeros((mesh.n_nodes, 6), dtype=bool)
+    root = mesh.root_nodes
+    fixed[root, :4] = True
+    mid, end = root[mesh.ny // 2], root[-1]
+    if root_inplane == "clamped":
+        fixed[root, 4:6] = True
+    elif root_inplane == "sliding":
+        fixed[root, 4] = True
+        fixed[mid, 5] = True
+    else:
+        fixed[mid, 4:6] = True
+        fixed[end, 4] = True
+    return fixed
+
+
+def free_dofs(mesh, root_inplane="determinate") -> np.ndarray:
+    return np.flatnonzero(~fixed_mask(mesh, root_inplane).ravel())
+
+
+def halved(mesh):
+    """The PlateMesh with both element counts halved (both must be even)."""
+    from dataclasses import replace
+    if mesh.nx % 2 or mesh.ny % 2:
+        raise ValueError(f"{mesh.nx} x {mesh.ny}: both element counts must be even to halve")
+    return replace(mesh, nx=mesh.nx // 2, ny=mesh.ny // 2)
+
+
+def mesh_ladder(mesh, coarsest_nodes=300 // 6):
+    """[fine, ..., coarsest]: halve while both counts are even and the grid has more than
+    ``coarsest_nodes`` nodes (about 300 dofs).  An odd count ends the ladder where it is."""
+    out = [mesh]
+    while out[-1].nx % 2 == 0 and out[-1].ny % 2 == 0 and out[-1].n_nodes > coarsest_nodes:
+        out.append(halved(out[-1]))
+    return out
+
+
+# ------------------------------------------------------------------ host <-> warp BSR
+def to_bsr(A: sp.spmatrix, device) -> wps.BsrMatrix:
+    """A host sparse matrix of 6 x 6 blocks (its shape multiples of 6) as a warp BSR matrix."""
+    B = sp.bsr_matrix(A, blocksize=(6, 6))
+    B.sort_indices()
+    rows = np.repeat(np.arange(B.shape[0] // 6), np.diff(B.indptr)).astype(np.int32)
+    return wps.bsr_from_triplets(B.shape[0] // 6, B.shape[1] // 6,
+                                 wp.array(rows, dtype=wp.int32, device=device),
+                                 wp.array(B.indices.astype(np.int32), dtype=wp.int32, device=device),
+                                 wp.array(np.ascontiguousarray(B.data), dtype=mat66d, device=device),
+                                 prune_numerical_zeros=False)
+
+
+def to_scipy(A: wps.BsrMatrix) -> sp.csr_matrix:
+    """A warp BSR matrix of 6 x 6 blocks on the host (CSR)."""
+    nnz = int(A.nnz_sync()) if hasattr(A, "nnz_sync") else A.nnz
+    off = A.offsets.numpy()[:A.nrow + 1]
+    cols = A.columns.numpy()[:nnz]
+    vals = A.values.numpy()[:nnz].reshape(nnz, 6, 6)
+    return sp.bsr_matrix((vals, cols, off), shape=(6 * A.nrow, 6 * A.ncol)).tocsr()
+
+
+def constrained(A: sp.spmatrix, fixed: np.ndarray) -> sp.csr_matrix:
+    """A with the rows and columns of the fixed dofs zeroed and 1 on their diagonal."""
+    keep = sp.diags((~fixed).astype(float))
+    return (keep @ A @ keep + sp.diags(fixed.astype(float))).tocsr()
+
+
+def block_diagonal_inverse(A: sp.spmatrix) -> np.ndarray:
+    """(n_nodes, 6, 6): the inverses of the 6 x 6 nodal diagonal blocks of A."""
+    B = sp.bsr_matrix(A, blocksize=(6, 6))
+    n = B.shape[0] // 6
+    D = np.zeros((n, 6, 6))
+    for i in range(n):
+        lo, hi = B.indptr[i], B.indptr[i + 1]
+        k = lo + np.flatnonzero(B.indices[lo:hi] == i)[0]
+        D[i] = B.data[k]
+    return np.linalg.inv(D)
+
+
+def _diag_bsr(blocks: np.ndarray, device) -> wps.BsrMatrix:
+    return wps.bsr_diag(wp.array(np.ascontiguousarray(blocks), dtype=mat66d, device=device))
+
+
+def _lambda_max(A: sp.spmatrix, Dinv: np.ndarray, iterations=30, seed=0) -> float:
+    """Largest eigenvalue of D^-1 A by power iteration in the A-norm (host, setup only)."""
+    n = Dinv.shape[0]
+    x = np.random.default_rng(seed).standard_normal(6 * n)
+    lam = 0.0
+    for _ in range(iterations):
+        y = np.einsum("nij,nj->ni", Dinv, (A @ x).reshape(n, 6)).ravel()
+        lam = float(x @ (A @ y)) / float(x @ (A @ x))      # Rayleigh quotient in the A inner product
+        x = y / np.linalg.norm(y)
+    return lam
+
+
+class Level:
+    """One grid: the constrained operator A (BSR), the block-Jacobi inverse Dinv (BSR, diagonal),
+    lambda_max of D^-1 A, the prolongation P to it from the next coarser grid (set by the
+    hierarchy) and work vectors."""
+
+    def __init__(self, mesh, A: wps.BsrMatrix, fixed: np.ndarray, device):
+        self.mesh, self.A, self.device = mesh, A, device
+        self.fixed = fixed                                  # (n_nodes, 6) bool
+        self.n = mesh.n_nodes
+        Ah = to_scipy(A)
+        self.host = Ah
+        Dinv = block_diagonal_inverse(Ah)
+        self.Dinv = _diag_bsr(Dinv, device)
+        self.lam_max = _lambda_max(Ah, Dinv)
+        self.P = self.R = None                              # from the coarser level to this one
+        z = lambda: wp.zeros(self.n, dtype=vec6d, device=device)
+        self.b, self.x, self.r, self.d = z(), z(), z(), z()
+
+    def residual(self, b, x, r):
+        """r = b - A x."""
+        wp.copy(r, b)
+        wps.bsr_mv(self.A, x, r, alpha=-1.0, beta=1.0)
+
+
+class Multigrid:
+    """V-cycle preconditioner for the clamped stiffness of a plate (docs/multigrid.md).
+
+    ``K`` the full-dof stiffness (host CSR, PlateFE.K) of ``mesh``; ``root_inplane`` the
+    PlateFE support rule.  ``smoother`` "chebyshev" (degree ``steps``, on [lam_max / ratio,
+    1.1 lam_max] of D^-1 A) or "jacobi" (``steps`` damped block-Jacobi sweeps, weight
+    ``omega / lam_max``), the same before and after the coarse correction."""
+
+    def __init__(self, K, mesh, root_inplane="determinate", device="cpu", smoother="chebyshev", steps=2,
+                 ratio=10.0, omega=1.0, coarsest_nodes=50, cycle="V"):
+        self.device, self.smoother, self.steps = device, smoother, steps
+        self.ratio, self.omega = ratio, omega
+        self.gamma = 2 if cycle == "W" else 1
+        self.meshes = meshes = mesh_ladder(mesh, coarsest_nodes)
+        fixed = fixed_mask(mesh, root_inplane)
+        A = to_bsr(constrained(K, fixed.ravel()), device)
+        self.levels = [Level(mesh, A, fixed, device)]
+        for coarse in meshes[1:]:
+            fine = self.levels[-1]
+            cfix = fixed_mask(coarse, root_inplane)
+            keep_f, keep_c = sp.diags((~fine.fixed.ravel()).astype(float)), sp.diags((~cfix.ravel()).astype(float))
+            P = to_bsr(keep_f @ prolongation(coarse) @ keep_c, device)
+            R = wps.bsr_transposed(P)
+            Ac = wps.bsr_mm(R, wps.bsr_mm(fine.A, P))                    # Galerkin product on the device
+            ident = np.zeros((coarse.n_nodes, 6, 6))
+            ident[:, np.arange(6), np.arange(6)] = cfix
+            Ac = wps.bsr_axpy(_diag_bsr(ident, device), Ac)               # 1 on the fixed diagonal
+            fine.P, fine.R = P, R
+            self.levels.append(Level(coarse, Ac, cfix, device))
+        last = self.levels[-1]
+        self._coarse_dense = 6 * last.n <= 1800
+        if self._coarse_dense:
+            Cinv = np.linalg.inv(last.host.toarray())
+            Cinv = 0.5 * (Cinv + Cinv.T)
+            blocks = Cinv.reshape(last.n, 6, last.n, 6).transpose(0, 2, 1, 3).reshape(-1, 6, 6)
+            rows, cols = np.divmod(np.arange(last.n * last.n), last.n)
+            self.Cinv = wps.bsr_from_triplets(last.n, last.n, wp.array(rows.astype(np.int32), device=device),
+                                              wp.array(cols.astype(np.int32), device=device),
+                                              wp.array(np.ascontiguousarray(blocks), dtype=mat66d, device=device),
+                                              prune_numerical_zeros=False)
+        else:
+            from . import linalg
+            self.Cinv = linalg.factorize(last.host.tocsc())
+
+    @property
+    def grids(self):
+        return [(m.nx, m.ny) for m in self.meshes]
+
+    # ------------------------------------------------------------------ the cycle
+    def smooth(self, L: Level, b, x):
+        """``steps`` sweeps of the smoother on A x = b from the current x (in place)."""
+        if self.smoother == "jacobi":
+            w = self.omega / L.lam_max
+            for _ in range(self.steps):
+                L.residual(b, x, L.r)
+                wps.bsr_mv(L.Dinv, L.r, x, alpha=w, beta=1.0)
+            return
+        hi, lo = 1.1 * L.lam_max, L.lam_max / self.ratio
+        theta, delta = 0.5 * (hi + lo), 0.5 * (hi - lo)
+        sigma = theta / delta
+        rho = 1.0 / sigma
+        L.residual(b, x, L.r)
+        wps.bsr_mv(L.Dinv, L.r, L.d, alpha=1.0 / theta, beta=0.0)
+        for k in range(self.steps):
+            km.axpy(L.d, x, 1.0)
+            if k == self.steps - 1:
+                break
+            L.residual(b, x, L.r)
+            rho_new = 1.0 / (2.0 * sigma - rho)
+            wps.bsr_mv(L.Dinv, L.r, L.d, alpha=2.0 * rho_new / delta, beta=rho_new * rho)
+            rho = rho_new
+
+    def cycle(self, level: int, b, x):
+        """x = V-cycle(b) on ``level`` from x = 0 (W-cycle with cycle="W")."""
+        L = self.levels[level]
+        if level == len(self.levels) - 1:
+            if self._coarse_dense:
+                wps.bsr_mv(self.Cinv, b, x, alpha=1.0, beta=0.0)
+            else:
+                x.assign(self.Cinv.solve(b.numpy().ravel()).reshape(-1, 6))
+            return
+        C = self.levels[level + 1]
+        x.zero_()
+        for g in range(self.gamma):
+            self.smooth(L, b, x)
+            L.residual(b, x, L.r)
+            wps.bsr_mv(L.R, L.r, C.b, alpha=1.0, beta=0.0)
+            self.cycle(level + 1, C.b, C.x)
+            wps.bsr_mv(L.P, C.x, x, alpha=1.0, beta=1.0)
+            self.smooth(L, b, x)
+
+    def apply(self, r, z):
+        """z = M^-1 r: one cycle on the finest grid (r, z vec6d arrays of its nodes)."""
+        L = self.levels[0]
+        wp.copy(L.b, r)
+        self.cycle(0, L.b, z)
+
+
+class BlockJacobi:
+    """The comparison preconditioner: z = D^-1 r with the 6 x 6 nodal blocks (``scalar``: the
+    diagonal only)."""
+
+    def __init__(self, K, mesh, root_inplane="determinate", device="cpu", scalar=False):
+        A = constrained(K, fixed_mask(mesh, root_inplane).ravel())
+        self.A = to_bsr(A, device)
+        if scalar:
+            d = 1.0 / A.diagonal()
+            Dinv = np.zeros((mesh.n_nodes, 6, 6))
+            Dinv[:, np.arange(6), np.arange(6)] = d.reshape(-1, 6)
+        else:
+            Dinv = block_diagonal_inverse(A)
+        self.Dinv = _diag_bsr(Dinv, device)
+
+    def apply(self, r, z):
+        wps.bsr_mv(self.Dinv, r, z, alpha=1.0, beta=0.0)
+
+
+def pcg(A: wps.BsrMatrix, b, x, M, rtol=1e-8, maxiter=10000):
+    """Preconditioned CG on A x = b (vec6d arrays; x the start, overwritten) with ``M.apply(r, z)``;
+    stops at ||b - A x||_2 <= rtol ||b||_2 (the recursive residual).  Returns (iterations,
+    relative residual)."""
+    dev = b.device
+    r, z, p, q = (wp.zeros_like(b) for _ in range(4))
+    wp.copy(r, b)
+    wps.bsr_mv(A, x, r, alpha=-1.0, beta=1.0)
+    bnorm = np.sqrt(float(wp.utils.array_inner(b, b)))
+    if bnorm == 0.0:
+        x.zero_()
+        return 0, 0.0
+    M.apply(r, z)
+    wp.copy(p, z)
+    rz = float(wp.utils.array_inner(r, z))
+    for it in range(1, maxiter + 1):
+        wps.bsr_mv(A, p, q, alpha=1.0, beta=0.0)
+        alpha = rz / float(wp.utils.array_inner(p, q))
+        km.axpy(p, x, alpha)
+        km.axpy(q, r, -alpha)
+        res = np.sqrt(float(wp.utils.array_inner(r, r))) / bnorm
+        if res <= rtol:
+            return it, res
+        M.apply(r, z)
+        rz_new = float(wp.utils.array_inner(r, z))
+        km.xpby(z, p, rz_new / rz)
+        rz = rz_new
+    return maxiter, res
