@@ -284,13 +284,13 @@ class Multigrid:
             return
         C = self.levels[level + 1]
         x.zero_()
-        for g in range(self.gamma):
-            self.smooth(L, b, x)
+        self.smooth(L, b, x)
+        for _ in range(self.gamma):                 # V: one coarse correction, W: two
             L.residual(b, x, L.r)
             wps.bsr_mv(L.R, L.r, C.b, alpha=1.0, beta=0.0)
             self.cycle(level + 1, C.b, C.x)
             wps.bsr_mv(L.P, C.x, x, alpha=1.0, beta=1.0)
-            self.smooth(L, b, x)
+        self.smooth(L, b, x)
 
     def apply(self, r, z):
         """z = M^-1 r: one cycle on the finest grid (r, z vec6d arrays of its nodes)."""

@@ -1,0 +1,149 @@
+"""Geometric multigrid for the clamped plate stiffness (issue 18 item 1, first increment;
+docs/multigrid.md): the nested prolongation, the Galerkin products, the hierarchy, and the
+mesh-independent iteration counts of the V-cycle-preconditioned CG."""
+import numpy as np
+import pytest
+import warp as wp
+
+from thermoflex_warp import load_case
+from thermoflex_warp.fe import linalg
+from thermoflex_warp.fe import multigrid as mg
+from thermoflex_warp.fe.mesh import PlateMesh
+from thermoflex_warp.fe.plate import PlateFE, bfs_value
+
+
+def fe_of(nx, ny, device="cpu", support=None):
+    over = {"plate.0.mesh": [nx, ny]}
+    if support:
+        over["plate.0.root_inplane"] = support
+    case = load_case("aluminium-plate").override(over)
+    pl = case.plates[0]
+    return PlateFE(PlateMesh.from_plate(pl), pl, case.section_of(0), device, stack=case.stack_of(0))
+
+
+def bilinear_value(mesh, U, e, s, t, d):
+    return mesh.bilinear_weights(s, t) @ U[6 * mesh.connectivity[e] + d]
+
+
+def test_prolongation_reproduces_coarse_functions():
+    """P U_c is the coarse function itself on the fine grid: w (BFS) and u, v (bilinear) of a
+    random coarse vector agree at random points located in either grid's elements."""
+    fine = PlateMesh(2.0, 1.0, 8, 4)
+    coarse = mg.halved(fine)
+    assert (coarse.nx, coarse.ny, coarse.length, coarse.width) == (4, 2, 2.0, 1.0)
+    P = mg.prolongation(coarse)
+    assert P.shape == (fine.n_structural_dofs, coarse.n_structural_dofs)
+    rng = np.random.default_rng(1)
+    Uc = rng.standard_normal(coarse.n_structural_dofs)
+    Uf = P @ Uc
+    for x, y in zip(rng.uniform(0, 2.0, 40), rng.uniform(-0.5, 0.5, 40)):
+        ec, sc, tc = coarse.locate(x, y)
+        ef, sf, tf = fine.locate(x, y)
+        wc = bfs_value(coarse, Uc, ec, sc, tc)
+        assert abs(bfs_value(fine, Uf, ef, sf, tf) - wc) <= 1e-13 * np.abs(Uc).max()
+        for d in (4, 5):
+            assert abs(bilinear_value(fine, Uf, ef, sf, tf, d) - bilinear_value(coarse, Uc, ec, sc, tc, d)) <= 1e-14
+
+
+def test_halving_and_ladder():
+    m = PlateMesh(2.0, 1.0, 64, 32)
+    assert [(g.nx, g.ny) for g in mg.mesh_ladder(m)] == [(64, 32), (32, 16), (16, 8), (8, 4)]
+    # an odd count stops the halving (the non-nested grids are a later increment)
+    assert [(g.nx, g.ny) for g in mg.mesh_ladder(PlateMesh(2.0, 1.0, 24, 12))] == [(24, 12), (12, 6), (6, 3)]
+    with pytest.raises(ValueError):
+        mg.halved(PlateMesh(2.0, 1.0, 6, 3))
+
+
+@pytest.mark.parametrize("support", ["determinate", "sliding", "clamped"])
+def test_galerkin_product_is_the_coarse_assembly(support):
+    """For the nested spaces P^T K_fine P is the coarse grid's own K to round-off, for the full
+    dofs and for the free ones (P restricted to coarse free -> fine free); free_dofs is
+    PlateFE.free."""
+    fine, coarse = fe_of(8, 4, support=support), fe_of(4, 2, support=support)
+    for fe in (fine, coarse):
+        assert fe.root_inplane == support
+        assert np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free)
+    P = mg.prolongation(coarse.mesh)
+    scale = abs(coarse.K).max()
+    assert abs(P.T @ fine.K @ P - coarse.K).max() <= 1e-13 * scale
+    Pf = P[fine.free][:, coarse.free]
+    assert abs(Pf.T @ fine.reduce(fine.K) @ Pf - coarse.reduce(coarse.K)).max() <= 1e-13 * scale
+    # the fixed fine dofs receive nothing from the free coarse ones
+    fixed = np.setdiff1d(np.arange(fine.n), fine.free)
+    assert abs(P[fixed][:, coarse.free]).max() == 0.0
+
+
+def test_device_galerkin_hierarchy(device):
+    """The hierarchy's coarse operators (bsr_mm on the device) are the coarse grids' own
+    constrained stiffness matrices."""
+    fe = fe_of(16, 8, device)
+    M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, device, coarsest_nodes=20)
+    assert M.grids == [(16, 8), (8, 4), (4, 2)]
+    for L, (nx, ny) in zip(M.levels[1:], M.grids[1:]):
+        own = fe_of(nx, ny)
+        ref = mg.constrained(own.K, mg.fixed_mask(own.mesh, own.root_inplane).ravel())
+        assert abs(mg.to_scipy(L.A) - ref).max() <= 1e-12 * abs(ref).max()
+
+
+def _load(fe):
+    """A tip line load in w and a tensile tip load in u (bending and membrane)."""
+    f = np.zeros(fe.n)
+    tip = fe.mesh.root_nodes + fe.mesh.nx
+    f[6 * tip], f[6 * tip + 4] = 1.0, 1.0
+    return f
+
+
+def _solve(fe, precond, device):
+    f = _load(fe)
+    b = wp.array(f.reshape(-1, 6), dtype=mg.vec6d, device=device)
+    x = wp.zeros_like(b)
+    A = precond.levels[0].A if isinstance(precond, mg.Multigrid) else precond.A
+    its, res = mg.pcg(A, b, x, precond, rtol=1e-8, maxiter=20000)
+    assert res <= 1e-8
+    return its, x.numpy().ravel()
+
+
+def test_vcycle_is_symmetric(device):
+    """<M r1, r2> = <r1, M r2>: the V-cycle (same smoother before and after) is a symmetric
+    preconditioner, as CG needs; and positive."""
+    fe = fe_of(16, 8, device)
+    M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, device)
+    free = ~mg.fixed_mask(fe.mesh).ravel()
+    rng = np.random.default_rng(2)
+    r1, r2 = (rng.standard_normal(fe.n) * free for _ in range(2))
+    z1, z2 = [], []
+    for r, z in ((r1, z1), (r2, z2)):
+        out = wp.zeros(fe.mesh.n_nodes, dtype=mg.vec6d, device=device)
+        M.apply(wp.array(r.reshape(-1, 6), dtype=mg.vec6d, device=device), out)
+        z.append(out.numpy().ravel())
+    a, b = z1[0] @ r2, r1 @ z2[0]
+    assert abs(a - b) <= 1e-10 * abs(a)
+    assert z1[0] @ r1 > 0 and np.all(z1[0][~free] == 0.0)
+
+
+def test_multigrid_iterations_do_not_grow():
+    """The check that it is multigrid: V-cycle PCG to rtol 1e-8 takes about the same number of
+    iterations at 16x8, 32x16 and 64x32 (max / min <= 1.5), where block-Jacobi PCG's count
+    grows with the mesh (over 4x from 16x8 to 64x32); the solution is SuperLU's to 1e-8."""
+    mg_its, bj_its = [], []
+    for nx in (16, 32, 64):
+        fe = fe_of(nx, nx // 2)
+        its, x = _solve(fe, mg.Multigrid(fe.K, fe.mesh, fe.root_inplane), "cpu")
+        ref = np.zeros(fe.n)
+        ref[fe.free] = linalg.solve(fe.reduce(fe.K), _load(fe)[fe.free])
+        assert np.linalg.norm(x - ref) <= 1e-8 * np.linalg.norm(ref)
+        mg_its.append(its)
+        bj_its.append(_solve(fe, mg.BlockJacobi(fe.K, fe.mesh, fe.root_inplane), "cpu")[0])
+    assert max(mg_its) <= 1.5 * min(mg_its) and max(mg_its) <= 20, mg_its
+    assert bj_its[2] >= 4 * bj_its[0] and min(bj_its) > 5 * max(mg_its), bj_its
+
+
+@pytest.mark.parametrize("options", [dict(cycle="W"), dict(smoother="jacobi", steps=2), dict(steps=3)])
+def test_cycle_variants(options):
+    """W-cycle, damped block-Jacobi smoothing and three Chebyshev steps: all converge to the
+    SuperLU solution in a few tens of iterations at 32x16."""
+    fe = fe_of(32, 16)
+    its, x = _solve(fe, mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, **options), "cpu")
+    ref = np.zeros(fe.n)
+    ref[fe.free] = linalg.solve(fe.reduce(fe.K), _load(fe)[fe.free])
+    assert its <= 20 and np.linalg.norm(x - ref) <= 1e-8 * np.linalg.norm(ref)
