@@ -6,7 +6,9 @@
 
 The aluminium-plate case (2 m x 1 m x 2 mm, "determinate" in-plane root support) at each mesh;
 K_ff u = f with f a unit tip line load in w plus a unit tensile tip load in u (every tip node),
-CG to ||r|| <= 1e-8 ||f||.  Block-Jacobi PCG is skipped for meshes with more than --jacobi-max
+CG to ||r|| <= 1e-8 ||f|| (r the recursive residual; ``mg_res`` the true one, from the host
+K_ff).  ``mg_error``: the relative distance to the SuperLU solution; ``mg_error_refined``: to
+SuperLU after one step of iterative refinement (SuperLU's own residual is ``superlu_res``).  Block-Jacobi PCG is skipped for meshes with more than --jacobi-max
 free dofs, scalar-Jacobi PCG (the diagonal only) above --scalar-jacobi-max.  Times are wall seconds of one call on this device (the first calls include Warp's
 kernel compilation: a 4x2 warm-up solve runs first).
 """
@@ -39,9 +41,14 @@ def measure(nx, ny, device, jacobi_max, options, superlu_max=10 ** 7, scalar_max
     ref = None
     if fe.free.size <= superlu_max:
         t = time.perf_counter()
+        Kf, ff = fe.reduce(fe.K), f[fe.free]
+        lu = linalg.factorize(Kf, check=False)
         ref = np.zeros(fe.n)
-        ref[fe.free] = linalg.solve(fe.reduce(fe.K), f[fe.free])
+        ref[fe.free] = lu.solve(ff)
         out["superlu_s"] = time.perf_counter() - t
+        out["superlu_res"] = float(np.linalg.norm(ff - Kf @ ref[fe.free]) / np.linalg.norm(ff))
+        refined = ref.copy()                              # one step of iterative refinement
+        refined[fe.free] += lu.solve(ff - Kf @ ref[fe.free])
     t = time.perf_counter()
     M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, device, **options)
     wp.synchronize_device(device)
@@ -53,8 +60,11 @@ def measure(nx, ny, device, jacobi_max, options, superlu_max=10 ** 7, scalar_max
     out["mg_its"], _ = mg.pcg(M.levels[0].A, b, x, M)
     wp.synchronize_device(device)
     out["mg_solve_s"] = time.perf_counter() - t
+    xh = x.numpy().ravel()
+    out["mg_res"] = float(np.linalg.norm(f[fe.free] - fe.reduce(fe.K) @ xh[fe.free]) / np.linalg.norm(f))
     if ref is not None:
-        out["mg_error"] = float(np.linalg.norm(x.numpy().ravel() - ref) / np.linalg.norm(ref))
+        out["mg_error"] = float(np.linalg.norm(xh - ref) / np.linalg.norm(ref))
+        out["mg_error_refined"] = float(np.linalg.norm(xh - refined) / np.linalg.norm(refined))
     if fe.free.size <= jacobi_max:
         J = mg.BlockJacobi(fe.K, fe.mesh, fe.root_inplane, device)
         x.zero_()
