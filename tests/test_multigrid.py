@@ -147,3 +147,17 @@ def test_cycle_variants(options):
     ref = np.zeros(fe.n)
     ref[fe.free] = linalg.solve(fe.reduce(fe.K), _load(fe)[fe.free])
     assert its <= 20 and np.linalg.norm(x - ref) <= 1e-8 * np.linalg.norm(ref)
+
+
+def test_odd_stop_with_a_host_coarse_solve():
+    """60x30 halves once to 30x15 (odd: the ladder stops there); that coarsest grid (2976 dofs)
+    is solved by SuperLU on the host once a cycle.  Its "determinate" root midpoint (j = 7) is not
+    the fine one (j = 15): a Galerkin coarse space that is not the constrained fine space, still a
+    good one."""
+    fe = fe_of(60, 30)
+    M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane)
+    assert M.grids == [(60, 30), (30, 15)] and not M._coarse_dense
+    its, x = _solve(fe, M, "cpu")
+    ref = np.zeros(fe.n)
+    ref[fe.free] = linalg.solve(fe.reduce(fe.K), _load(fe)[fe.free])
+    assert its <= 15 and np.linalg.norm(x - ref) <= 1e-8 * np.linalg.norm(ref)

@@ -27,11 +27,14 @@ Cholesky), stored as a dense BSR matrix and applied by ``bsr_mv`` on the device.
 Setup (block inverses, lambda_max, the coarsest inverse) runs on the host; the cycle and the CG
 are Warp operations on ``device`` ("cpu" or "cuda:0", the same code).
 """
+from dataclasses import replace
+
 import numpy as np
 import scipy.sparse as sp
 import warp as wp
 import warp.sparse as wps
 
+from . import linalg
 from ..kernels import multigrid as km
 
 mat66d = km.mat66d
@@ -106,7 +109,6 @@ def free_dofs(mesh, root_inplane="determinate") -> np.ndarray:
 
 def halved(mesh):
     """The PlateMesh with both element counts halved (both must be even)."""
-    from dataclasses import replace
     if mesh.nx % 2 or mesh.ny % 2:
         raise ValueError(f"{mesh.nx} x {mesh.ny}: both element counts must be even to halve")
     return replace(mesh, nx=mesh.nx // 2, ny=mesh.ny // 2)
@@ -242,7 +244,6 @@ class Multigrid:
                                               wp.array(np.ascontiguousarray(blocks), dtype=mat66d, device=device),
                                               prune_numerical_zeros=False)
         else:
-            from . import linalg
             self.Cinv = linalg.factorize(last.host.tocsc())
 
     @property
