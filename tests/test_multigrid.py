@@ -138,10 +138,12 @@ def test_multigrid_iterations_do_not_grow():
     assert bj_its[2] >= 4 * bj_its[0] and min(bj_its) > 5 * max(mg_its), bj_its
 
 
-@pytest.mark.parametrize("options", [dict(cycle="W"), dict(smoother="jacobi", steps=2), dict(steps=3)])
+@pytest.mark.parametrize("options", [dict(cycle="W"), dict(smoother="jacobi", steps=2), dict(steps=3),
+                                     dict(block=False)])
 def test_cycle_variants(options):
-    """W-cycle, damped block-Jacobi smoothing and three Chebyshev steps: all converge to the
-    SuperLU solution in a few tens of iterations at 32x16."""
+    """W-cycle, damped block-Jacobi smoothing, three Chebyshev steps and the scalar diagonal in
+    place of the 6 x 6 blocks: all converge to the SuperLU solution in under 20 iterations at
+    32x16."""
     fe = fe_of(32, 16)
     its, x = _solve(fe, mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, **options), "cpu")
     ref = np.zeros(fe.n)

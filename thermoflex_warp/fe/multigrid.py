@@ -184,13 +184,17 @@ class Level:
     lambda_max of D^-1 A, the prolongation P to it from the next coarser grid (set by the
     hierarchy) and work vectors."""
 
-    def __init__(self, mesh, A: wps.BsrMatrix, fixed: np.ndarray, device):
+    def __init__(self, mesh, A: wps.BsrMatrix, fixed: np.ndarray, device, block=True):
         self.mesh, self.A, self.device = mesh, A, device
         self.fixed = fixed                                  # (n_nodes, 6) bool
         self.n = mesh.n_nodes
         Ah = to_scipy(A)
         self.host = Ah
-        Dinv = block_diagonal_inverse(Ah)
+        if block:
+            Dinv = block_diagonal_inverse(Ah)
+        else:                                               # the scalar diagonal (for comparison)
+            Dinv = np.zeros((self.n, 6, 6))
+            Dinv[:, np.arange(6), np.arange(6)] = (1.0 / Ah.diagonal()).reshape(-1, 6)
         self.Dinv = _diag_bsr(Dinv, device)
         self.lam_max = _lambda_max(Ah, Dinv)
         self.P = self.R = None                              # from the coarser level to this one
@@ -209,17 +213,18 @@ class Multigrid:
     ``K`` the full-dof stiffness (host CSR, PlateFE.K) of ``mesh``; ``root_inplane`` the
     PlateFE support rule.  ``smoother`` "chebyshev" (degree ``steps``, on [lam_max / ratio,
     1.1 lam_max] of D^-1 A) or "jacobi" (``steps`` damped block-Jacobi sweeps, weight
-    ``omega / lam_max``), the same before and after the coarse correction."""
+    ``omega / lam_max``), the same before and after the coarse correction; D the 6 x 6 nodal
+    blocks (``block=False``: the scalar diagonal, for comparison)."""
 
     def __init__(self, K, mesh, root_inplane="determinate", device="cpu", smoother="chebyshev", steps=2,
-                 ratio=10.0, omega=1.0, coarsest_nodes=50, cycle="V"):
+                 ratio=10.0, omega=1.0, coarsest_nodes=50, cycle="V", block=True):
         self.device, self.smoother, self.steps = device, smoother, steps
         self.ratio, self.omega = ratio, omega
         self.gamma = 2 if cycle == "W" else 1
         self.meshes = meshes = mesh_ladder(mesh, coarsest_nodes)
         fixed = fixed_mask(mesh, root_inplane)
         A = to_bsr(constrained(K, fixed.ravel()), device)
-        self.levels = [Level(mesh, A, fixed, device)]
+        self.levels = [Level(mesh, A, fixed, device, block)]
         for coarse in meshes[1:]:
             fine = self.levels[-1]
             cfix = fixed_mask(coarse, root_inplane)
@@ -231,7 +236,7 @@ class Multigrid:
             ident[:, np.arange(6), np.arange(6)] = cfix
             Ac = wps.bsr_axpy(_diag_bsr(ident, device), Ac)               # 1 on the fixed diagonal
             fine.P, fine.R = P, R
-            self.levels.append(Level(coarse, Ac, cfix, device))
+            self.levels.append(Level(coarse, Ac, cfix, device, block))
         last = self.levels[-1]
         self._coarse_dense = 6 * last.n <= 1800
         if self._coarse_dense:
