@@ -2,10 +2,11 @@
 (thermoflex_warp/fe/multigrid.py, docs/multigrid.md), against block-Jacobi PCG and SuperLU.
 
     PYTHONPATH=. python bench/multigrid.py [--device cpu] [--sizes 16x8,32x16,64x32,128x64]
-        [--jacobi-max 50000] [--superlu-max N] [--scalar-jacobi-max N] [--options "cycle='W'"] [--json]
+        [--case aluminium-plate] [--load tip|pressure] [--jacobi-max 50000] [--superlu-max N] [--scalar-jacobi-max N] [--options "cycle='W'"] [--json]
 
-The aluminium-plate case (2 m x 1 m x 2 mm, "determinate" in-plane root support) at each mesh;
-K_ff u = f with f a unit tip line load in w plus a unit tensile tip load in u (every tip node),
+The aluminium-plate case (2 m x 1 m x 2 mm, "determinate" in-plane root support; --case for
+another bundled case's plate 0) at each mesh; K_ff u = f with f a unit tip line load in w plus a
+unit tensile tip load in u (every tip node; --load pressure: a uniform unit pressure),
 CG to ||r|| <= 1e-8 ||f|| (r the recursive residual; ``mg_res`` the true one, from the host
 K_ff).  ``mg_error``: the relative distance to the SuperLU solution; ``mg_error_refined``: to
 SuperLU after one step of iterative refinement (SuperLU's own residual is ``superlu_res``).  Block-Jacobi PCG is skipped for meshes with more than --jacobi-max
@@ -26,8 +27,12 @@ from thermoflex_warp.fe.mesh import PlateMesh
 from thermoflex_warp.fe.plate import PlateFE
 
 
+CASE = "aluminium-plate"
+LOAD = "tip"
+
+
 def fe_of(nx, ny, device):
-    case = load_case("aluminium-plate").override({"plate.0.mesh": [nx, ny]})
+    case = load_case(CASE).override({"plate.0.mesh": [nx, ny]})
     pl = case.plates[0]
     return PlateFE(PlateMesh.from_plate(pl), pl, case.section_of(0), device, stack=case.stack_of(0))
 
@@ -35,8 +40,12 @@ def fe_of(nx, ny, device):
 def measure(nx, ny, device, jacobi_max, options, superlu_max=10 ** 7, scalar_max=0):
     fe = fe_of(nx, ny, device)
     f = np.zeros(fe.n)
-    tip = fe.mesh.root_nodes + fe.mesh.nx
-    f[6 * tip], f[6 * tip + 4] = 1.0, 1.0
+    if LOAD == "pressure":                                # uniform unit pressure: int psi_i dA on w dofs
+        f[:] = fe.moments[0] * (fe.direction == 2) / fe.areal_mass
+    else:
+        tip = fe.mesh.root_nodes + fe.mesh.nx
+        f[6 * tip], f[6 * tip + 4] = 1.0, 1.0
+    f[np.setdiff1d(np.arange(fe.n), fe.free)] = 0.0        # the supports take the load there
     out = dict(mesh=f"{nx}x{ny}", dofs=int(fe.free.size))
     ref = None
     if fe.free.size <= superlu_max:
@@ -90,9 +99,13 @@ def main():
     ap.add_argument("--options", default="", help="Multigrid keyword arguments, e.g. \"cycle='W'\"")
     ap.add_argument("--superlu-max", type=int, default=10 ** 7, help="skip SuperLU above this many free dofs")
     ap.add_argument("--scalar-jacobi-max", type=int, default=0, help="scalar-Jacobi PCG up to this many free dofs")
+    ap.add_argument("--case", default="aluminium-plate", help="bundled case (its plate 0)")
+    ap.add_argument("--load", default="tip", choices=["tip", "pressure"])
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     options = eval(f"dict({a.options})")
+    global CASE, LOAD
+    CASE, LOAD = a.case, a.load
     measure(4, 2, a.device, 0, options)                   # warm-up: kernel compilation
     for size in a.sizes.split(","):
         nx, ny = (int(s) for s in size.split("x"))

@@ -163,3 +163,15 @@ def test_odd_stop_with_a_host_coarse_solve():
     ref = np.zeros(fe.n)
     ref[fe.free] = linalg.solve(fe.reduce(fe.K), _load(fe)[fe.free])
     assert its <= 15 and np.linalg.norm(x - ref) <= 1e-8 * np.linalg.norm(ref)
+
+
+def test_solve_drops_the_load_on_the_supports():
+    """Multigrid.solve: a uniform pressure (load on the root dofs too) gives SuperLU's K_ff
+    solution, zero at the supports."""
+    fe = fe_of(16, 8)
+    f = fe.moments[0] * (fe.direction == 2) / fe.areal_mass
+    M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane)
+    u, its = M.solve(f)
+    ref = np.zeros(fe.n)
+    ref[fe.free] = linalg.solve(fe.reduce(fe.K), f[fe.free])
+    assert its <= 15 and np.linalg.norm(u - ref) <= 1e-8 * np.linalg.norm(ref)

@@ -251,6 +251,16 @@ class Multigrid:
         else:
             self.Cinv = linalg.factorize(last.host.tocsc())
 
+    def solve(self, f: np.ndarray, rtol=1e-8, maxiter=1000):
+        """K_ff u = f[free] by MG-PCG from u = 0, for a host full-dof load f (its fixed entries
+        are dropped).  Returns (u full-dof, zero at the fixed dofs; iterations)."""
+        L = self.levels[0]
+        g = np.where(L.fixed.ravel(), 0.0, np.asarray(f, dtype=float))
+        b = wp.array(g.reshape(-1, 6), dtype=vec6d, device=self.device)
+        x = wp.zeros_like(b)
+        its, _ = pcg(L.A, b, x, self, rtol, maxiter)
+        return x.numpy().ravel(), its
+
     @property
     def grids(self):
         return [(m.nx, m.ny) for m in self.meshes]
@@ -326,6 +336,8 @@ class BlockJacobi:
 
 def pcg(A: wps.BsrMatrix, b, x, M, rtol=1e-8, maxiter=10000):
     """Preconditioned CG on A x = b (vec6d arrays; x the start, overwritten) with ``M.apply(r, z)``;
+    A a constrained operator (identity rows at the fixed dofs): b must be zero there, else x
+    takes b's fixed entries (the free part is still the K_ff solution);
     stops at ||b - A x||_2 <= rtol ||b||_2 (the recursive residual).  Returns (iterations,
     relative residual)."""
     dev = b.device
