@@ -31,3 +31,17 @@ def axpy(x, y, alpha):
 def xpby(x, y, beta):
     """y = x + beta y."""
     wp.launch(xpby_kernel, dim=x.shape[0], inputs=[x, y, wp.float64(beta)], device=x.device)
+
+
+@wp.kernel
+def lincomb_kernel(a: wp.array(dtype=vec6d), y: wp.array(dtype=vec6d), z: wp.array(dtype=vec6d),
+                   alpha: wp.float64, beta: wp.float64):
+    """z = alpha a + beta y (z may be y)."""
+    i = wp.tid()
+    z[i] = alpha * a[i] + beta * y[i]
+
+
+def lincomb(a, y, z, alpha, beta):
+    """z = alpha a + beta y."""
+    wp.launch(lincomb_kernel, dim=a.shape[0], inputs=[a, y, z, wp.float64(alpha), wp.float64(beta)],
+              device=a.device)

@@ -175,3 +175,21 @@ def test_solve_drops_the_load_on_the_supports():
     ref = np.zeros(fe.n)
     ref[fe.free] = linalg.solve(fe.reduce(fe.K), f[fe.free])
     assert its <= 15 and np.linalg.norm(u - ref) <= 1e-8 * np.linalg.norm(ref)
+
+
+def test_warp_cg_with_the_cycle_as_preconditioner(device):
+    """The cycle as a LinearOperator preconditions warp.optim.linear.cg: the same iteration
+    count as our pcg loop, and SuperLU's solution."""
+    from warp.optim.linear import cg
+    fe = fe_of(32, 16, device)
+    f = _load(fe)
+    M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, device)
+    b = wp.array(f.reshape(-1, 6), dtype=mg.vec6d, device=device)
+    x = wp.zeros_like(b)
+    its, res, atol = cg(M.levels[0].A, b, x, tol=1e-8, maxiter=100, M=M.linear_operator(), check_every=1,
+                        use_graph=False)
+    assert res <= atol
+    assert its == mg.pcg(M.levels[0].A, b, wp.zeros_like(b), M)[0]
+    ref = np.zeros(fe.n)
+    ref[fe.free] = linalg.solve(fe.reduce(fe.K), f[fe.free])
+    assert np.linalg.norm(x.numpy().ravel() - ref) <= 1e-8 * np.linalg.norm(ref)

@@ -261,6 +261,20 @@ class Multigrid:
         its, _ = pcg(L.A, b, x, self, rtol, maxiter)
         return x.numpy().ravel(), its
 
+    def linear_operator(self):
+        """The cycle as a warp.optim.linear LinearOperator (for ``warp.optim.linear.cg(A, b, x,
+        M=...)`` on vec6d arrays, A = ``self.levels[0].A``): z = alpha M^-1 x + beta y.  Not
+        graph-capturable when the coarsest solve is the host one."""
+        from warp.optim.linear import LinearOperator
+        L = self.levels[0]
+        tmp = wp.zeros(L.n, dtype=vec6d, device=self.device)
+
+        def matvec(x, y, z, alpha, beta):
+            self.apply(x, tmp)
+            km.lincomb(tmp, y, z, alpha, beta)
+
+        return LinearOperator(L.A.shape, L.A.dtype, self.device, matvec)
+
     @property
     def grids(self):
         return [(m.nx, m.ny) for m in self.meshes]
