@@ -193,3 +193,43 @@ def test_warp_cg_with_the_cycle_as_preconditioner(device):
     ref = np.zeros(fe.n)
     ref[fe.free] = linalg.solve(fe.reduce(fe.K), f[fe.free])
     assert np.linalg.norm(x.numpy().ravel() - ref) <= 1e-8 * np.linalg.norm(ref)
+
+
+def test_nonnested_interpolation_at_the_fine_nodes():
+    """Odd counts, odd="coarsen": 9x5 -> 5x3 (coarse nodes not all fine nodes).  P U_c holds the
+    coarse function's w and bilinear u, v at every fine node (the fine function is its
+    interpolant there, not the coarse function itself between the nodes)."""
+    fine = PlateMesh(2.0, 1.0, 9, 5)
+    coarse = mg.coarsened(fine)
+    assert (coarse.nx, coarse.ny) == (5, 3)
+    P = mg.prolongation(coarse, fine)
+    rng = np.random.default_rng(3)
+    Uc = rng.standard_normal(coarse.n_structural_dofs)
+    Uf = (P @ Uc).reshape(-1, 6)
+    for n, (x, y) in enumerate(fine.nodes):
+        e, s, t = coarse.locate(x, y)
+        assert abs(Uf[n, 0] - bfs_value(coarse, Uc, e, s, t)) <= 1e-13 * np.abs(Uc).max()
+        for d in (4, 5):
+            assert abs(Uf[n, d] - bilinear_value(coarse, Uc, e, s, t, d)) <= 1e-14
+    # a cubic in x times a quadratic in y is in both spaces: reproduced exactly, slopes too
+    def field(X, Y):
+        return np.column_stack([X ** 3 * Y ** 2, 3 * X ** 2 * Y ** 2, 2 * X ** 3 * Y, 6 * X ** 2 * Y, X + Y, X * Y])
+    got = (P @ field(*coarse.nodes.T).ravel()).reshape(-1, 6)
+    want = field(*fine.nodes.T)
+    assert np.allclose(got, want, rtol=0, atol=1e-13 * np.abs(want).max())
+
+
+def test_nonnested_ladder_and_counts():
+    """odd="coarsen" goes on through odd counts (580x290 -> 290x145 -> 145x73 -> ... -> 5x3), and
+    the MG-PCG count at 36x18 (-> 18x9 -> 9x5 -> 5x3) and 60x30 is that of the nested ladders,
+    the solution SuperLU's."""
+    assert [(g.nx, g.ny) for g in mg.mesh_ladder(PlateMesh(2.0, 1.0, 580, 290), odd="coarsen")] == [
+        (580, 290), (290, 145), (145, 73), (73, 37), (37, 19), (19, 10), (10, 5), (5, 3)]
+    for nx in (36, 60):
+        fe = fe_of(nx, nx // 2)
+        M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, odd="coarsen")
+        assert len(M.levels) == 4
+        its, x = _solve(fe, M, "cpu")
+        ref = np.zeros(fe.n)
+        ref[fe.free] = linalg.solve(fe.reduce(fe.K), _load(fe)[fe.free])
+        assert its <= 15 and np.linalg.norm(x - ref) <= 1e-8 * np.linalg.norm(ref)

@@ -134,12 +134,29 @@ def halved(mesh):
     return replace(mesh, nx=mesh.nx // 2, ny=mesh.ny // 2)
 
 
-def mesh_ladder(mesh, coarsest_nodes=300 // 6):
-    """[fine, ..., coarsest]: halve while both counts are even and the grid has more than
-    ``coarsest_nodes`` nodes (about 300 dofs).  An odd count ends the ladder where it is."""
+def coarsened(mesh):
+    """The PlateMesh with ceil(n / 2) elements each way: the halved grid where a count is even,
+    a non-nested one (coarse nodes not all fine nodes) where it is odd."""
+    return replace(mesh, nx=(mesh.nx + 1) // 2, ny=(mesh.ny + 1) // 2)
+
+
+def mesh_ladder(mesh, coarsest_nodes=300 // 6, odd="stop"):
+    """[fine, ..., coarsest]: coarsen while the grid has more than ``coarsest_nodes`` nodes (about
+    300 dofs).  ``odd="stop"`` (default): halve while both counts are even, so an odd count ends
+    the ladder where it is (the nested grids only); ``odd="coarsen"``: ceil(n / 2) each way,
+    non-nested where a count is odd (580x290 -> 290x145 -> 145x73 -> ...)."""
     out = [mesh]
-    while out[-1].nx % 2 == 0 and out[-1].ny % 2 == 0 and out[-1].n_nodes > coarsest_nodes:
-        out.append(halved(out[-1]))
+    while out[-1].n_nodes > coarsest_nodes:
+        m = out[-1]
+        if odd == "stop":
+            if m.nx % 2 or m.ny % 2:
+                break
+            out.append(halved(m))
+        else:
+            c = coarsened(m)
+            if (c.nx, c.ny) == (m.nx, m.ny):
+                break
+            out.append(c)
     return out
 
 
@@ -234,14 +251,15 @@ class Multigrid:
     PlateFE support rule.  ``smoother`` "chebyshev" (degree ``steps``, on [lam_max / ratio,
     1.1 lam_max] of D^-1 A) or "jacobi" (``steps`` damped block-Jacobi sweeps, weight
     ``omega / lam_max``), the same before and after the coarse correction; D the 6 x 6 nodal
-    blocks (``block=False``: the scalar diagonal, for comparison)."""
+    blocks (``block=False``: the scalar diagonal, for comparison).  ``odd``: the grid ladder's
+    rule for odd element counts (:func:`mesh_ladder`; "coarsen" takes the non-nested grids)."""
 
     def __init__(self, K, mesh, root_inplane="determinate", device="cpu", smoother="chebyshev", steps=2,
-                 ratio=10.0, omega=1.0, coarsest_nodes=50, cycle="V", block=True):
+                 ratio=10.0, omega=1.0, coarsest_nodes=50, cycle="V", block=True, odd="stop"):
         self.device, self.smoother, self.steps = device, smoother, steps
         self.ratio, self.omega = ratio, omega
         self.gamma = 2 if cycle == "W" else 1
-        self.meshes = meshes = mesh_ladder(mesh, coarsest_nodes)
+        self.meshes = meshes = mesh_ladder(mesh, coarsest_nodes, odd)
         fixed = fixed_mask(mesh, root_inplane)
         A = to_bsr(constrained(K, fixed.ravel()), device)
         self.levels = [Level(mesh, A, fixed, device, block)]
@@ -249,7 +267,7 @@ class Multigrid:
             fine = self.levels[-1]
             cfix = fixed_mask(coarse, root_inplane)
             keep_f, keep_c = sp.diags((~fine.fixed.ravel()).astype(float)), sp.diags((~cfix.ravel()).astype(float))
-            P = to_bsr(keep_f @ prolongation(coarse) @ keep_c, device)
+            P = to_bsr(keep_f @ prolongation(coarse, fine.mesh) @ keep_c, device)
             R = wps.bsr_transposed(P)
             Ac = wps.bsr_mm(R, wps.bsr_mm(fine.A, P))                    # Galerkin product on the device
             ident = np.zeros((coarse.n_nodes, 6, 6))
