@@ -2,13 +2,14 @@
 
 Grids: a hierarchy of PlateMesh grids by halving both element counts while both are even and the
 grid is larger than the coarsest size (``coarsest_nodes``); an odd count stops the halving there
-(the non-nested interpolation is a later increment).
+(default), or with ``odd="coarsen"`` goes on to ceil(n / 2) on a non-nested grid.
 
 Prolongation (:func:`prolongation`): exact for the nested spaces.  The coarse BFS bicubic
 Hermite interpolant of w is evaluated (value, d/dx, d/dy, d2/dxdy) at the fine nodes -- the
 tensor product of the 1-D cubic Hermite prolongation of (value, slope) pairs, so the fine w is
 the coarse w -- and u, v by bilinear interpolation.  Since the fine space contains the coarse
 one and the element integrals are exact, ``P^T K_fine P`` is the coarse grid's own assembly.
+On non-nested grids the same evaluation at the fine nodes is the prolongation (not exact there).
 
 Operators on the device: warp.sparse BSR matrices of 6 x 6 nodal blocks (w, w_x, w_y, w_xy,
 u, v), vectors of ``vec6d`` per node.  The root supports are kept in the 6 x 6 block structure
@@ -18,11 +19,12 @@ the solution there zero); P has its fixed rows (fine) and columns (coarse) zeroe
 operators are Galerkin products ``P^T A P`` by ``bsr_mm`` (plus 1 on the fixed diagonal).
 
 Smoother: Chebyshev (default, degree 2) or damped Jacobi on the block-Jacobi-scaled operator
-D^-1 A, D the 6 x 6 nodal diagonal blocks (the slope dofs have other scales than w: scalar
-Jacobi does badly).  The largest eigenvalue of D^-1 A is estimated once per level by a few
+D^-1 A, D the 6 x 6 nodal diagonal blocks (the slope dofs have other scales than w; the blocks
+smooth better than the scalar diagonal, docs/multigrid.md).  The largest eigenvalue of D^-1 A is estimated once per level by a few
 power iterations.  The same polynomial before and after the coarse correction keeps the V-cycle
-symmetric positive definite, so it preconditions CG.  Coarsest grid: a dense inverse (host
-Cholesky), stored as a dense BSR matrix and applied by ``bsr_mv`` on the device.
+symmetric positive definite, so it preconditions CG.  Coarsest grid: a dense inverse (host),
+stored as a dense BSR matrix and applied by ``bsr_mv`` on the device, up to 1800 dofs; above,
+SuperLU on the host once a cycle.
 
 Setup (block inverses, lambda_max, the coarsest inverse) runs on the host; the cycle and the CG
 are Warp operations on ``device`` ("cpu" or "cuda:0", the same code).
