@@ -1,0 +1,420 @@
+"""Geometric multigrid for the clamped plate stiffness K_ff (issue 18 item 1, first increment).
+
+Grids: a hierarchy of PlateMesh grids by halving both element counts while both are even and the
+grid is larger than the coarsest size (``coarsest_nodes``); an odd count stops the halving there
+(default), or with ``odd="coarsen"`` goes on to ceil(n / 2) on a non-nested grid.
+
+Prolongation (:func:`prolongation`): exact for the nested spaces.  The coarse BFS bicubic
+Hermite interpolant of w is evaluated (value, d/dx, d/dy, d2/dxdy) at the fine nodes -- the
+tensor product of the 1-D cubic Hermite prolongation of (value, slope) pairs, so the fine w is
+the coarse w -- and u, v by bilinear interpolation.  Since the fine space contains the coarse
+one and the element integrals are exact, ``P^T K_fine P`` is the coarse grid's own assembly.
+On non-nested grids the same evaluation at the fine nodes is the prolongation (not exact there).
+
+Operators on the device: warp.sparse BSR matrices of 6 x 6 nodal blocks (w, w_x, w_y, w_xy,
+u, v), vectors of ``vec6d`` per node.  The root supports are kept in the 6 x 6 block structure
+by the identity trick: a fixed dof's row and column are zeroed and its diagonal set to 1 (the
+free-dof block of that matrix is K_ff; a right-hand side that is zero at the fixed dofs keeps
+the solution there zero); P has its fixed rows (fine) and columns (coarse) zeroed.  Coarse
+operators are Galerkin products ``P^T A P`` by ``bsr_mm`` (plus 1 on the fixed diagonal).
+
+Smoother: Chebyshev (default, degree 2) or damped Jacobi on the block-Jacobi-scaled operator
+D^-1 A, D the 6 x 6 nodal diagonal blocks (the slope dofs have other scales than w; the blocks
+smooth better than the scalar diagonal, docs/multigrid.md).  The largest eigenvalue of D^-1 A is estimated once per level by a few
+power iterations.  The same polynomial before and after the coarse correction keeps the V-cycle
+symmetric positive definite, so it preconditions CG.  Coarsest grid: a dense inverse (host),
+stored as a dense BSR matrix and applied by ``bsr_mv`` on the device, up to 1800 dofs; above,
+SuperLU on the host once a cycle.
+
+Setup (block inverses, lambda_max, the coarsest inverse) runs on the host; the cycle and the CG
+are Warp operations on ``device`` ("cpu" or "cuda:0", the same code).
+"""
+from dataclasses import replace
+
+import numpy as np
+import scipy.sparse as sp
+import warp as wp
+import warp.sparse as wps
+
+from . import linalg
+from ..kernels import multigrid as km
+
+mat66d = km.mat66d
+vec6d = km.vec6d
+
+
+# ------------------------------------------------------------------ prolongation (host)
+def _locate_1d(n_c: int, n_f: int):
+    """Coarse interval and local coordinate s in [0, 1] of each of the n_f + 1 fine nodes of a
+    segment cut into n_c coarse and n_f fine intervals."""
+    x = np.arange(n_f + 1) * (n_c / n_f)                 # in coarse intervals
+    e = np.minimum(np.floor(x + 1e-12).astype(int), n_c - 1)
+    return e, x - e
+
+
+def hermite_prolongation_1d(n_c: int, h_c: float, n_f: int = None) -> sp.csr_matrix:
+    """(2 (n_f + 1), 2 (n_c + 1)): (value, slope) pairs at the fine nodes of the C1 piecewise cubic
+    Hermite interpolant on the coarse nodes (spacing h_c [m]; n_f = 2 n_c by default, the nested
+    halving, else any fine count: the non-nested interpolation); index 2 node + (0 value, 1 slope).
+    At the midpoint of a coarse interval: value (w0 + w1)/2 + h (s0 - s1)/8, slope
+    3 (w1 - w0)/(2 h) - (s0 + s1)/4."""
+    n_f = 2 * n_c if n_f is None else n_f
+    e, s = _locate_1d(n_c, n_f)
+    h = h_c
+    value = np.stack([1 - 3 * s ** 2 + 2 * s ** 3, h * (s - 2 * s ** 2 + s ** 3), 3 * s ** 2 - 2 * s ** 3,
+                      h * (s ** 3 - s ** 2)], axis=1)
+    slope = np.stack([(6 * s ** 2 - 6 * s) / h, 1 - 4 * s + 3 * s ** 2, (6 * s - 6 * s ** 2) / h,
+                      3 * s ** 2 - 2 * s], axis=1)
+    cols = np.stack([2 * e, 2 * e + 1, 2 * e + 2, 2 * e + 3], axis=1)
+    i = np.arange(n_f + 1)
+    rows = np.concatenate([np.repeat(2 * i, 4), np.repeat(2 * i + 1, 4)])
+    A = sp.csr_matrix((np.concatenate([value.ravel(), slope.ravel()]),
+                       (rows, np.concatenate([cols.ravel(), cols.ravel()]))), shape=(2 * (n_f + 1), 2 * (n_c + 1)))
+    A.data[np.abs(A.data) < 1e-14 * max(1.0, 1.0 / h)] = 0.0       # exact zeros at the coarse nodes
+    A.eliminate_zeros()
+    return A
+
+
+def linear_prolongation_1d(n_c: int, n_f: int = None) -> sp.csr_matrix:
+    """(n_f + 1, n_c + 1): linear interpolation at the fine nodes (n_f = 2 n_c by default)."""
+    n_f = 2 * n_c if n_f is None else n_f
+    e, s = _locate_1d(n_c, n_f)
+    i = np.arange(n_f + 1)
+    A = sp.csr_matrix((np.concatenate([1 - s, s]), (np.concatenate([i, i]), np.concatenate([e, e + 1]))),
+                      shape=(n_f + 1, n_c + 1))
+    A.eliminate_zeros()
+    return A
+
+
+def prolongation(coarse, fine=None) -> sp.csr_matrix:
+    """Full-dof P (6 n_fine, 6 n_coarse) from the PlateMesh ``coarse`` to ``fine`` (same plate;
+    default the grid halved from it in both directions, 2 nx x 2 ny, where P is exact): the coarse
+    BFS Hermite interpolant's (w, w_x, w_y, w_xy) and the bilinear u, v at the fine nodes."""
+    nx, ny = coarse.nx, coarse.ny
+    fnx, fny = (2 * nx, 2 * ny) if fine is None else (fine.nx, fine.ny)
+    nfx, ncx = fnx + 1, nx + 1                       # fine / coarse nodes along x
+    Hx, Hy = hermite_prolongation_1d(nx, coarse.a, fnx), hermite_prolongation_1d(ny, coarse.b, fny)
+    B = sp.kron(Hy, Hx, format="coo")                # rows (2 jf + dy) * 2 nfx + (2 if + dx)
+    ry, rx = np.divmod(B.row, 2 * nfx)
+    cy, cx = np.divmod(B.col, 2 * ncx)
+    row = 6 * (rx // 2 + nfx * (ry // 2)) + (rx % 2) + 2 * (ry % 2)      # dof = dx + 2 dy
+    col = 6 * (cx // 2 + ncx * (cy // 2)) + (cx % 2) + 2 * (cy % 2)
+    L = sp.kron(linear_prolongation_1d(ny, fny), linear_prolongation_1d(nx, fnx), format="coo")  # node -> node
+    rows = np.concatenate([row, 6 * L.row + 4, 6 * L.row + 5])
+    cols = np.concatenate([col, 6 * L.col + 4, 6 * L.col + 5])
+    vals = np.concatenate([B.data, L.data, L.data])
+    n_f, n_c = nfx * (fny + 1), ncx * (ny + 1)
+    return sp.csr_matrix((vals, (rows, cols)), shape=(6 * n_f, 6 * n_c))
+
+
+def fixed_mask(mesh, root_inplane="determinate") -> np.ndarray:
+    """(n_nodes, 6) bool: the root supports of PlateFE (w, w_x, w_y, w_xy along the root; u, v
+    by ``root_inplane``), the same rule as PlateFE.free."""
+    fixed = np.zeros((mesh.n_nodes, 6), dtype=bool)
+    root = mesh.root_nodes
+    fixed[root, :4] = True
+    mid, end = root[mesh.ny // 2], root[-1]
+    if root_inplane == "clamped":
+        fixed[root, 4:6] = True
+    elif root_inplane == "sliding":
+        fixed[root, 4] = True
+        fixed[mid, 5] = True
+    else:
+        fixed[mid, 4:6] = True
+        fixed[end, 4] = True
+    return fixed
+
+
+def free_dofs(mesh, root_inplane="determinate") -> np.ndarray:
+    return np.flatnonzero(~fixed_mask(mesh, root_inplane).ravel())
+
+
+def halved(mesh):
+    """The PlateMesh with both element counts halved (both must be even)."""
+    if mesh.nx % 2 or mesh.ny % 2:
+        raise ValueError(f"{mesh.nx} x {mesh.ny}: both element counts must be even to halve")
+    return replace(mesh, nx=mesh.nx // 2, ny=mesh.ny // 2)
+
+
+def coarsened(mesh):
+    """The PlateMesh with ceil(n / 2) elements each way: the halved grid where a count is even,
+    a non-nested one (coarse nodes not all fine nodes) where it is odd."""
+    return replace(mesh, nx=(mesh.nx + 1) // 2, ny=(mesh.ny + 1) // 2)
+
+
+def mesh_ladder(mesh, coarsest_nodes=300 // 6, odd="stop"):
+    """[fine, ..., coarsest]: coarsen while the grid has more than ``coarsest_nodes`` nodes (about
+    300 dofs).  ``odd="stop"`` (default): halve while both counts are even, so an odd count ends
+    the ladder where it is (the nested grids only); ``odd="coarsen"``: ceil(n / 2) each way,
+    non-nested where a count is odd (580x290 -> 290x145 -> 145x73 -> ...)."""
+    out = [mesh]
+    while out[-1].n_nodes > coarsest_nodes:
+        m = out[-1]
+        if odd == "stop":
+            if m.nx % 2 or m.ny % 2:
+                break
+            out.append(halved(m))
+        else:
+            c = coarsened(m)
+            if (c.nx, c.ny) == (m.nx, m.ny):
+                break
+            out.append(c)
+    return out
+
+
+# ------------------------------------------------------------------ host <-> warp BSR
+def to_bsr(A: sp.spmatrix, device) -> wps.BsrMatrix:
+    """A host sparse matrix of 6 x 6 blocks (its shape multiples of 6) as a warp BSR matrix."""
+    B = sp.bsr_matrix(A, blocksize=(6, 6))
+    B.sort_indices()
+    rows = np.repeat(np.arange(B.shape[0] // 6), np.diff(B.indptr)).astype(np.int32)
+    return wps.bsr_from_triplets(B.shape[0] // 6, B.shape[1] // 6,
+                                 wp.array(rows, dtype=wp.int32, device=device),
+                                 wp.array(B.indices.astype(np.int32), dtype=wp.int32, device=device),
+                                 wp.array(np.ascontiguousarray(B.data), dtype=mat66d, device=device),
+                                 prune_numerical_zeros=False)
+
+
+def to_scipy(A: wps.BsrMatrix) -> sp.csr_matrix:
+    """A warp BSR matrix of 6 x 6 blocks on the host (CSR)."""
+    nnz = int(A.nnz_sync()) if hasattr(A, "nnz_sync") else A.nnz
+    off = A.offsets.numpy()[:A.nrow + 1]
+    cols = A.columns.numpy()[:nnz]
+    vals = A.values.numpy()[:nnz].reshape(nnz, 6, 6)
+    return sp.bsr_matrix((vals, cols, off), shape=(6 * A.nrow, 6 * A.ncol)).tocsr()
+
+
+def constrained(A: sp.spmatrix, fixed: np.ndarray) -> sp.csr_matrix:
+    """A with the rows and columns of the fixed dofs zeroed and 1 on their diagonal."""
+    keep = sp.diags((~fixed).astype(float))
+    return (keep @ A @ keep + sp.diags(fixed.astype(float))).tocsr()
+
+
+def block_diagonal_inverse(A: sp.spmatrix) -> np.ndarray:
+    """(n_nodes, 6, 6): the inverses of the 6 x 6 nodal diagonal blocks of A."""
+    B = sp.bsr_matrix(A, blocksize=(6, 6))
+    n = B.shape[0] // 6
+    D = np.zeros((n, 6, 6))
+    for i in range(n):
+        lo, hi = B.indptr[i], B.indptr[i + 1]
+        k = lo + np.flatnonzero(B.indices[lo:hi] == i)[0]
+        D[i] = B.data[k]
+    return np.linalg.inv(D)
+
+
+def _diag_bsr(blocks: np.ndarray, device) -> wps.BsrMatrix:
+    return wps.bsr_diag(wp.array(np.ascontiguousarray(blocks), dtype=mat66d, device=device))
+
+
+def _lambda_max(A: sp.spmatrix, Dinv: np.ndarray, iterations=30, seed=0) -> float:
+    """Largest eigenvalue of D^-1 A by power iteration in the A-norm (host, setup only)."""
+    n = Dinv.shape[0]
+    x = np.random.default_rng(seed).standard_normal(6 * n)
+    lam = 0.0
+    for _ in range(iterations):
+        y = np.einsum("nij,nj->ni", Dinv, (A @ x).reshape(n, 6)).ravel()
+        lam = float(x @ (A @ y)) / float(x @ (A @ x))      # Rayleigh quotient in the A inner product
+        x = y / np.linalg.norm(y)
+    return lam
+
+
+class Level:
+    """One grid: the constrained operator A (BSR), the block-Jacobi inverse Dinv (BSR, diagonal),
+    lambda_max of D^-1 A, the prolongation P to it from the next coarser grid (set by the
+    hierarchy) and work vectors."""
+
+    def __init__(self, mesh, A: wps.BsrMatrix, fixed: np.ndarray, device, block=True):
+        self.mesh, self.A, self.device = mesh, A, device
+        self.fixed = fixed                                  # (n_nodes, 6) bool
+        self.n = mesh.n_nodes
+        Ah = to_scipy(A)
+        self.host = Ah
+        if block:
+            Dinv = block_diagonal_inverse(Ah)
+        else:                                               # the scalar diagonal (for comparison)
+            Dinv = np.zeros((self.n, 6, 6))
+            Dinv[:, np.arange(6), np.arange(6)] = (1.0 / Ah.diagonal()).reshape(-1, 6)
+        self.Dinv = _diag_bsr(Dinv, device)
+        self.lam_max = _lambda_max(Ah, Dinv)
+        self.P = self.R = None                              # from the coarser level to this one
+        z = lambda: wp.zeros(self.n, dtype=vec6d, device=device)
+        self.b, self.x, self.r, self.d = z(), z(), z(), z()
+
+    def residual(self, b, x, r):
+        """r = b - A x."""
+        wp.copy(r, b)
+        wps.bsr_mv(self.A, x, r, alpha=-1.0, beta=1.0)
+
+
+class Multigrid:
+    """V-cycle preconditioner for the clamped stiffness of a plate (docs/multigrid.md).
+
+    ``K`` the full-dof stiffness (host CSR, PlateFE.K) of ``mesh``; ``root_inplane`` the
+    PlateFE support rule.  ``smoother`` "chebyshev" (degree ``steps``, on [lam_max / ratio,
+    1.1 lam_max] of D^-1 A) or "jacobi" (``steps`` damped block-Jacobi sweeps, weight
+    ``omega / lam_max``), the same before and after the coarse correction; D the 6 x 6 nodal
+    blocks (``block=False``: the scalar diagonal, for comparison).  ``odd``: the grid ladder's
+    rule for odd element counts (:func:`mesh_ladder`; "coarsen" takes the non-nested grids)."""
+
+    def __init__(self, K, mesh, root_inplane="determinate", device="cpu", smoother="chebyshev", steps=2,
+                 ratio=10.0, omega=1.0, coarsest_nodes=50, cycle="V", block=True, odd="stop"):
+        self.device, self.smoother, self.steps = device, smoother, steps
+        self.ratio, self.omega = ratio, omega
+        self.gamma = 2 if cycle == "W" else 1
+        self.meshes = meshes = mesh_ladder(mesh, coarsest_nodes, odd)
+        fixed = fixed_mask(mesh, root_inplane)
+        A = to_bsr(constrained(K, fixed.ravel()), device)
+        self.levels = [Level(mesh, A, fixed, device, block)]
+        for coarse in meshes[1:]:
+            fine = self.levels[-1]
+            cfix = fixed_mask(coarse, root_inplane)
+            keep_f, keep_c = sp.diags((~fine.fixed.ravel()).astype(float)), sp.diags((~cfix.ravel()).astype(float))
+            P = to_bsr(keep_f @ prolongation(coarse, fine.mesh) @ keep_c, device)
+            R = wps.bsr_transposed(P)
+            Ac = wps.bsr_mm(R, wps.bsr_mm(fine.A, P))                    # Galerkin product on the device
+            ident = np.zeros((coarse.n_nodes, 6, 6))
+            ident[:, np.arange(6), np.arange(6)] = cfix
+            Ac = wps.bsr_axpy(_diag_bsr(ident, device), Ac)               # 1 on the fixed diagonal
+            fine.P, fine.R = P, R
+            self.levels.append(Level(coarse, Ac, cfix, device, block))
+        last = self.levels[-1]
+        self._coarse_dense = 6 * last.n <= 1800
+        if self._coarse_dense:
+            Cinv = np.linalg.inv(last.host.toarray())
+            Cinv = 0.5 * (Cinv + Cinv.T)
+            blocks = Cinv.reshape(last.n, 6, last.n, 6).transpose(0, 2, 1, 3).reshape(-1, 6, 6)
+            rows, cols = np.divmod(np.arange(last.n * last.n), last.n)
+            self.Cinv = wps.bsr_from_triplets(last.n, last.n, wp.array(rows.astype(np.int32), device=device),
+                                              wp.array(cols.astype(np.int32), device=device),
+                                              wp.array(np.ascontiguousarray(blocks), dtype=mat66d, device=device),
+                                              prune_numerical_zeros=False)
+        else:
+            self.Cinv = linalg.factorize(last.host.tocsc())
+
+    def solve(self, f: np.ndarray, rtol=1e-8, maxiter=1000):
+        """K_ff u = f[free] by MG-PCG from u = 0, for a host full-dof load f (its fixed entries
+        are dropped).  Returns (u full-dof, zero at the fixed dofs; iterations)."""
+        L = self.levels[0]
+        g = np.where(L.fixed.ravel(), 0.0, np.asarray(f, dtype=float))
+        b = wp.array(g.reshape(-1, 6), dtype=vec6d, device=self.device)
+        x = wp.zeros_like(b)
+        its, _ = pcg(L.A, b, x, self, rtol, maxiter)
+        return x.numpy().ravel(), its
+
+    def linear_operator(self):
+        """The cycle as a warp.optim.linear LinearOperator (for ``warp.optim.linear.cg(A, b, x,
+        M=...)`` on vec6d arrays, A = ``self.levels[0].A``): z = alpha M^-1 x + beta y.  Not
+        graph-capturable when the coarsest solve is the host one."""
+        from warp.optim.linear import LinearOperator
+        L = self.levels[0]
+        tmp = wp.zeros(L.n, dtype=vec6d, device=self.device)
+
+        def matvec(x, y, z, alpha, beta):
+            self.apply(x, tmp)
+            km.lincomb(tmp, y, z, alpha, beta)
+
+        return LinearOperator(L.A.shape, L.A.dtype, self.device, matvec)
+
+    @property
+    def grids(self):
+        return [(m.nx, m.ny) for m in self.meshes]
+
+    # ------------------------------------------------------------------ the cycle
+    def smooth(self, L: Level, b, x):
+        """``steps`` sweeps of the smoother on A x = b from the current x (in place)."""
+        if self.smoother == "jacobi":
+            w = self.omega / L.lam_max
+            for _ in range(self.steps):
+                L.residual(b, x, L.r)
+                wps.bsr_mv(L.Dinv, L.r, x, alpha=w, beta=1.0)
+            return
+        hi, lo = 1.1 * L.lam_max, L.lam_max / self.ratio
+        theta, delta = 0.5 * (hi + lo), 0.5 * (hi - lo)
+        sigma = theta / delta
+        rho = 1.0 / sigma
+        L.residual(b, x, L.r)
+        wps.bsr_mv(L.Dinv, L.r, L.d, alpha=1.0 / theta, beta=0.0)
+        for k in range(self.steps):
+            km.axpy(L.d, x, 1.0)
+            if k == self.steps - 1:
+                break
+            L.residual(b, x, L.r)
+            rho_new = 1.0 / (2.0 * sigma - rho)
+            wps.bsr_mv(L.Dinv, L.r, L.d, alpha=2.0 * rho_new / delta, beta=rho_new * rho)
+            rho = rho_new
+
+    def cycle(self, level: int, b, x):
+        """x = V-cycle(b) on ``level`` from x = 0 (W-cycle with cycle="W")."""
+        L = self.levels[level]
+        if level == len(self.levels) - 1:
+            if self._coarse_dense:
+                wps.bsr_mv(self.Cinv, b, x, alpha=1.0, beta=0.0)
+            else:
+                x.assign(self.Cinv.solve(b.numpy().ravel()).reshape(-1, 6))
+            return
+        C = self.levels[level + 1]
+        x.zero_()
+        self.smooth(L, b, x)
+        for _ in range(self.gamma):                 # V: one coarse correction, W: two
+            L.residual(b, x, L.r)
+            wps.bsr_mv(L.R, L.r, C.b, alpha=1.0, beta=0.0)
+            self.cycle(level + 1, C.b, C.x)
+            wps.bsr_mv(L.P, C.x, x, alpha=1.0, beta=1.0)
+        self.smooth(L, b, x)
+
+    def apply(self, r, z):
+        """z = M^-1 r: one cycle on the finest grid (r, z vec6d arrays of its nodes)."""
+        L = self.levels[0]
+        wp.copy(L.b, r)
+        self.cycle(0, L.b, z)
+
+
+class BlockJacobi:
+    """The comparison preconditioner: z = D^-1 r with the 6 x 6 nodal blocks (``scalar``: the
+    diagonal only)."""
+
+    def __init__(self, K, mesh, root_inplane="determinate", device="cpu", scalar=False):
+        A = constrained(K, fixed_mask(mesh, root_inplane).ravel())
+        self.A = to_bsr(A, device)
+        if scalar:
+            d = 1.0 / A.diagonal()
+            Dinv = np.zeros((mesh.n_nodes, 6, 6))
+            Dinv[:, np.arange(6), np.arange(6)] = d.reshape(-1, 6)
+        else:
+            Dinv = block_diagonal_inverse(A)
+        self.Dinv = _diag_bsr(Dinv, device)
+
+    def apply(self, r, z):
+        wps.bsr_mv(self.Dinv, r, z, alpha=1.0, beta=0.0)
+
+
+def pcg(A: wps.BsrMatrix, b, x, M, rtol=1e-8, maxiter=10000):
+    """Preconditioned CG on A x = b (vec6d arrays; x the start, overwritten) with ``M.apply(r, z)``;
+    A a constrained operator (identity rows at the fixed dofs): b must be zero there, else x
+    takes b's fixed entries (the free part is still the K_ff solution);
+    stops at ||b - A x||_2 <= rtol ||b||_2 (the recursive residual).  Returns (iterations,
+    relative residual)."""
+    dev = b.device
+    r, z, p, q = (wp.zeros_like(b) for _ in range(4))
+    wp.copy(r, b)
+    wps.bsr_mv(A, x, r, alpha=-1.0, beta=1.0)
+    bnorm = np.sqrt(float(wp.utils.array_inner(b, b)))
+    if bnorm == 0.0:
+        x.zero_()
+        return 0, 0.0
+    M.apply(r, z)
+    wp.copy(p, z)
+    rz = float(wp.utils.array_inner(r, z))
+    for it in range(1, maxiter + 1):
+        wps.bsr_mv(A, p, q, alpha=1.0, beta=0.0)
+        alpha = rz / float(wp.utils.array_inner(p, q))
+        km.axpy(p, x, alpha)
+        km.axpy(q, r, -alpha)
+        res = np.sqrt(float(wp.utils.array_inner(r, r))) / bnorm
+        if res <= rtol:
+            return it, res
+        M.apply(r, z)
+        rz_new = float(wp.utils.array_inner(r, z))
+        km.xpby(z, p, rz_new / rz)
+        rz = rz_new
+    return maxiter, res
