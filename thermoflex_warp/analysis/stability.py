@@ -114,8 +114,9 @@ class StabilityModel:
         rate of the static loop gain -- 0.74 on thermal-flutter, where the mean temperature's change
         reaches the bending through the prestress on q*: ~80 iterations to 1e-10 -- and not at all
         where the gain exceeds 1 (a reduced basis whose prestressed stiffness is near zero), so the
-        iteration is Anderson-accelerated (depth 5).  Converged when |G(q) - q| <= tol |G(q)| (inf-norm);
-        ConvergenceError otherwise."""
+        iteration is Anderson-accelerated (depth 5).  Converged when |G(q) - q| <= tol |G(q)| (inf-norm),
+        or when the change stops halving below 1e-8 |G(q)| (the solves' round-off floor); ConvergenceError
+        otherwise."""
         from ..errors import ConvergenceError
         model = self.model
         q = np.zeros(self.nf)
@@ -129,8 +130,11 @@ class StabilityModel:
             Kt = self.st.K_ff if Kg_T is None else self.st.K_ff + Kg_T
             g = linalg.solve(Kt, f_T)
             r = g - q
-            change = float(np.max(np.abs(r)))
-            if change <= tol * max(float(np.max(np.abs(g))), 1e-12):
+            last, change = change, float(np.max(np.abs(r)))
+            scale = max(float(np.max(np.abs(g))), 1e-12)
+            # converged below tol, or stalled at the round-off floor of the solves (a stiff stack's
+            # thin metal faces give the steady thermal solve a floor of ~1e-10 relative: solve_steady)
+            if change <= tol * scale or (change <= 1e-8 * scale and change >= 0.5 * last):
                 self.T, self.q, self.Kt = T, g, Kt
                 return T, g
             if prev is not None:
