@@ -208,9 +208,13 @@ class StabilityModel:
                     Mfr[:, j] += Kg @ q
         return np.block([[Mrr, Mrf], [Mfr, self.M]])
 
+    def full_R(self):
+        """nt x (6 + nf) heating sensitivity of (R, theta, q): the translation moves no heating."""
+        return np.hstack([np.zeros((self.nt, 3)), self.R_theta, self.R_q])
+
     def _reduce(self):
         """The reduced mass M_r and heating sensitivity R_r of the kept coordinates (module docstring)."""
-        R_full = np.hstack([np.zeros((self.nt, 3)), self.R_theta, self.R_q])
+        R_full = self.full_R()
         if self.attitude == "prescribed":
             self.Mr, self.Rr = self.M, self.R_q
             self.elimination = None
@@ -244,7 +248,7 @@ class StabilityModel:
         De = self.damping(a_M, b_K, ratios)
         if unreduced and self.attitude != "prescribed":
             nk, M = 6, self.full_mass()
-            R = np.hstack([np.zeros((self.nt, 3)), self.R_theta, self.R_q])
+            R = self.full_R()
             rot = [3, 4, 5] if self.attitude == "controlled" else []
         else:
             M, R, rot = self.Mr, self.Rr, list(range(nk))

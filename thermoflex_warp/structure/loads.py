@@ -63,6 +63,15 @@ class CaseLoads:
                 b, mesh = structure.bodies[ld.plate], structure.meshes[ld.plate]
                 self.points[k] = (point_interpolation(mesh, b, *ld.point), np.array([*ld.point, 0.0]))
 
+    def _plate_force(self, k, F, q):
+        """(plate i, its dof slice, N(p), the force C F [N, hub axes], its point u_bar(p) [m, hub axes]) of
+        the plate_force load k with plate-axes force F at elastic coordinates q."""
+        i = self.loads[k].plate
+        b = self.st.bodies[i]
+        N, x0 = self.points[k]
+        sl = slice(self.st.offsets[i], self.st.offsets[i + 1])
+        return i, sl, N, b.C @ F, b.root + b.C @ (x0 + N @ q[sl])
+
     def at(self, t, A, q):
         st = self.st
         QR, Qw, Qq = np.zeros(3), np.zeros(3), np.zeros(st.nf)
@@ -76,13 +85,8 @@ class CaseLoads:
             elif ld.type == "hub_torque":
                 Qw += F
             else:
-                i = ld.plate
-                b = st.bodies[i]
-                N, x0 = self.points[k]
-                lo, hi = st.offsets[i], st.offsets[i + 1]
-                Qq[lo:hi] += N.T @ F
-                CF = b.C @ F
-                u_bar = b.root + b.C @ (x0 + N @ q[lo:hi])
+                _, sl, N, CF, u_bar = self._plate_force(k, F, q)
+                Qq[sl] += N.T @ F
                 QR += A @ CF
                 Qw += np.cross(u_bar, CF)
         return QR, Qw, Qq
@@ -90,18 +94,12 @@ class CaseLoads:
     def on_plates(self, t, q):
         """Per plate (force [N], moment about the hub origin [N m]), hub axes, of the plate_force loads
         at time t (the root loads' external part, Structure.root_loads)."""
-        st = self.st
-        out = [(np.zeros(3), np.zeros(3)) for _ in st.bodies]
+        out = [(np.zeros(3), np.zeros(3)) for _ in self.st.bodies]
         for k, ld in enumerate(self.loads):
             p = profile(ld, t)
             if ld.type != "plate_force" or p == 0.0:
                 continue
-            i = ld.plate
-            b = st.bodies[i]
-            N, x0 = self.points[k]
-            lo, hi = st.offsets[i], st.offsets[i + 1]
-            CF = b.C @ (ld.amplitude * p * np.asarray(ld.direction))
-            u_bar = b.root + b.C @ (x0 + N @ q[lo:hi])
+            i, _, _, CF, u_bar = self._plate_force(k, ld.amplitude * p * np.asarray(ld.direction), q)
             F, M = out[i]
             out[i] = (F + CF, M + np.cross(u_bar, CF))
         return out
