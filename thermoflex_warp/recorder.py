@@ -42,12 +42,14 @@ class RecordPoint:
 
     @property
     def cell_pointing_error_deg(self):
-        """(plate,) angle [deg] between each plate's cell-face normal (undeformed, the computed attitude)
-        and the sun direction: 0 sun-pointing cells, 90 edge-on, 180 the cells turned away."""
+        """(wing,) angle [deg] between each wing's cell-face normal (its inboard panel's, undeformed, the
+        computed attitude) and the sun direction: 0 sun-pointing cells, 90 edge-on, 180 the cells turned
+        away (a [[plate]] is a one-panel wing)."""
         m, s = self.model, self.state
         sun = np.asarray(self.environment.sun, dtype=float)
         out = []
-        for mesh, pl in zip(m.meshes, m.case.plates):
+        for lay in m.case.layout():
+            mesh, pl = m.meshes[lay.plates[0]], m.case.plates[lay.plates[0]]
             n = s.A @ mesh.C_BP[:, 2] * (1.0 if pl.cell_face == "top" else -1.0)
             out.append(np.degrees(np.arccos(np.clip(n @ sun / np.linalg.norm(sun), -1.0, 1.0))))
         return np.array(out)
@@ -127,17 +129,25 @@ class RecordPoint:
     def tip_deflections(self):
         return self.model.structure.tip_deflections(self.state.q)
 
+    @cached_property
+    def _plate_fields(self):
+        return self.model.structure.plate_fields(self.state.q)
+
     def nodal_displacement(self, i):
-        st = self.model.structure
-        return st.bodies[i].nodal(st.split(self.state.q)[i])[:, [4, 5, 0]].copy()
+        return self._plate_fields[i][:, [4, 5, 0]].copy()
+
+    @property
+    def root_loads(self):
+        """(forces (wing, 3) [N], moments (wing, 3) [N m]) the hub applies to the wings at their roots,
+        wing axes (Structure.root_loads)."""
+        return self.joint_loads[:2]
 
     @cached_property
-    def root_loads(self):
-        """(forces (plate, 3) [N], moments (plate, 3) [N m]) the hub applies to the plates at their roots,
-        plate axes (Structure.root_loads)."""
+    def joint_loads(self):
+        """:attr:`root_loads` and the hinge moments (hinge,) [N m] (Structure.joint_loads)."""
         m, s = self.model, self.state
         ext = m.loads.on_plates(s.t, s.q) if m.loads is not None else None
-        return m.structure.root_loads(s.A, s.Rdd, s.w, s.wd, s.q, s.qd, s.qdd, ext)
+        return m.structure.joint_loads(s.A, s.Rdd, s.w, s.wd, s.q, s.qd, s.qdd, ext)
 
     @cached_property
     def _momenta(self):

@@ -30,6 +30,8 @@ from .schema import (
     ThermalSection, build_section, check_name, check_string, safe_name,
 )
 from .dynamics import DampingSection, LoadSection, StructureSection, check_dynamics
+from .wings import build_wings, plate_key
+from .wings import layout as wing_layout
 from .toml_text import DOTTED_KEY, dumps, parse_param, parse_set, parse_value, tomllib
 
 __all__ = [
@@ -50,7 +52,7 @@ SECTIONS = {
     "structure": StructureSection, "damping": DampingSection, "solver": SolverSection,
     "output": OutputSection,
 }
-TOP_LEVEL_KEYS = ("name", "description", *SECTIONS, "plate", "load", "materials")
+TOP_LEVEL_KEYS = ("name", "description", *SECTIONS, "plate", "wing", "load", "materials")
 
 
 @dataclass(frozen=True)
@@ -79,6 +81,8 @@ class Case:
     plates: tuple
     materials: Mapping = field(hash=False)
     loads: tuple = ()
+    #: one WingSection per [[wing]] (config/wings.py); their panels are in ``plates`` after the [[plate]]s
+    wings: tuple = ()
     source: str = field(default="<dict>", compare=False)
     _raw: dict = field(default_factory=dict, compare=False, repr=False)
     _sections: tuple = field(default=(), compare=False, repr=False)
@@ -99,6 +103,15 @@ class Case:
         """The case as plain TOML data (a deep copy of ``raw``)."""
         return copy.deepcopy(self._raw)
 
+    def layout(self) -> tuple:
+        """Every wing of the structure (config/wings.WingLayout): each [[plate]] a one-panel wing
+        clamped to the hub, then the [[wing]]s."""
+        return wing_layout(self)
+
+    def plate_key(self, i: int) -> str:
+        """The dotted key of ``plates[i]``: ``plate.i`` or, for a wing's panel, ``wing.w.panel.k``."""
+        return plate_key(self, i)
+
     def material_of(self, plate_index: int) -> MaterialSection:
         """The plate's material: that of the one-ply shortcut, or for a ``layup`` plate the top
         (sun / cell side) ply's material; :meth:`section_of` gives the whole stack."""
@@ -112,7 +125,7 @@ class Case:
         ``layup``.  Built once, when the case is validated."""
         if len(self._sections) == len(self.plates):
             return self._sections[plate_index]
-        return _section(self.plates[plate_index], self.materials, plate_index)
+        return _section(self.plates[plate_index], self.materials, self.plate_key(plate_index))
 
     def stack_of(self, plate_index: int):
         """The plate's through-thickness thermal model (laminate.StackThermal) for ``[thermal]
@@ -168,20 +181,20 @@ def _validate(raw: dict, source: str, default_name: str) -> Case:
         materials[material_table_name(mname)] = build_material(table, f"materials.{mname}")
     library = bundled_materials()
 
-    if "plate" not in raw:
+    if "plate" not in raw and "wing" not in raw:
         raise CaseError("plate", reason="missing required section",
-                        allowed="one or more [[plate]] tables")
-    plates_raw = raw["plate"]
+                        allowed="one or more [[plate]] or [[wing]] tables")
+    plates_raw = raw.get("plate", [])
     if not isinstance(plates_raw, list):
         raise CaseError("plate", plates_raw, "expected an array of tables",
                         "one or more [[plate]] tables")
-    if not plates_raw:
-        raise CaseError("plate", plates_raw, "no plate", "one or more [[plate]] tables")
-    plates, sections_of = [], []
-    for i, table in enumerate(plates_raw):
-        plate = build_section(PlateSection, table, f"plate.{i}", "[[plate]]")
-        named = ([(f"plate.{i}.material", plate.material)] if plate.layup is None else
-                 [(f"plate.{i}.layup.{k}.material", p.material) for k, p in enumerate(plate.layup)])
+    if not plates_raw and "wing" not in raw:
+        raise CaseError("plate", plates_raw, "no plate", "one or more [[plate]] or [[wing]] tables")
+
+    def build_plate(table, path):
+        plate = build_section(PlateSection, table, path, "[[plate]]")
+        named = ([(f"{path}.material", plate.material)] if plate.layup is None else
+                 [(f"{path}.layup.{k}.material", p.material) for k, p in enumerate(plate.layup)])
         for key, mname in named:
             if mname not in materials:
                 if mname not in library:
@@ -192,35 +205,45 @@ def _validate(raw: dict, source: str, default_name: str) -> Case:
                                            f"bundled material of that name (bundled: {', '.join(sorted(library))})")
                 materials[mname] = library[mname]
         if plate.layup is None and materials[plate.material].type != "isotropic":
-            raise CaseError(f"plate.{i}.material", plate.material,
+            raise CaseError(f"{path}.material", plate.material,
                             f"a {materials[plate.material].type} material without a layup",
                             "an isotropic material, or a layup",
                             detail=f"a {materials[plate.material].type} material: the one-ply shortcut "
                                    "(material + thickness) takes an isotropic one; give "
                                    f'layup = [{{material = "{plate.material}", thickness = ...}}] instead')
+        return plate
+
+    plates, sections_of = [], []
+    for i, table in enumerate(plates_raw):
+        plate = build_plate(table, f"plate.{i}")
         plates.append(plate)
-        sections_of.append(_section(plate, materials, i))
+        sections_of.append(_section(plate, materials, f"plate.{i}"))
+    wings, panels = build_wings(raw.get("wing", []), len(plates), build_plate)
+    for plate, path in panels:
+        plates.append(plate)
+        sections_of.append(_section(plate, materials, path))
 
     loads_raw = raw.get("load", [])
     if not isinstance(loads_raw, list):
         raise CaseError("load", loads_raw, "expected an array of tables", "[[load]] tables (or none)")
     loads = tuple(build_section(LoadSection, t, f"load.{k}", "[[load]]") for k, t in enumerate(loads_raw))
-    check_dynamics(sections["structure"], loads, plates)
-    return Case(name=name, description=description, **sections, plates=tuple(plates), loads=loads,
+    check_dynamics(sections["structure"], loads, plates,
+                   n_wings=len(plates) - sum(len(w.panels) for w in wings) + len(wings))
+    return Case(name=name, description=description, **sections, plates=tuple(plates), loads=loads, wings=tuple(wings),
                 materials=types.MappingProxyType(materials), source=source,
                 _raw=copy.deepcopy(raw), _sections=tuple(sections_of))
 
 
-def _section(plate: PlateSection, materials, i) -> Section:
+def _section(plate: PlateSection, materials, path) -> Section:
     """The laminate Section of ``plate`` (materials: NAME -> MaterialSection); CaseError naming
     ``plate.i.layup`` for a stack that laminate refuses (plies of different reference
     temperatures) or that has no in-plane stiffness (honeycomb only)."""
     if plate.layup is None:
         plies = [Ply(materials[plate.material].ply_material(plate.material), plate.thickness, 0.0)]
-        key = f"plate.{i}.material"
+        key = f"{path}.material"
     else:
         plies = [Ply(materials[p.material].ply_material(p.material), p.thickness, p.angle_deg) for p in plate.layup]
-        key = f"plate.{i}.layup"
+        key = f"{path}.layup"
     value = [p.material.name for p in plies]
     try:
         section = Section(plies)

@@ -164,17 +164,21 @@ def per_plate(rows, n_plates):
     return [tuple(rows[i]) if i < len(rows) else () for i in range(n_plates)]
 
 
-def check_dynamics(structure, loads, plates):
-    """The checks of [structure] and [[load]] that need the plates (CaseError naming the key)."""
+def check_dynamics(structure, loads, plates, n_wings=None):
+    """The checks of [structure] and [[load]] that need the plates (CaseError naming the key);
+    ``n_wings`` the structure's flexible bodies (each [[plate]] and each [[wing]]; default one a plate):
+    the initial modal state has one list a body."""
     n = len(plates)
+    nb = n if n_wings is None else n_wings
     for name in ("initial_modal_amplitude", "initial_modal_velocity"):
         rows = getattr(structure, name)
         if rows is None:
             continue
         key = f"structure.{name}"
-        if len(rows) > n:
-            raise CaseError(key, [list(r) for r in rows], f"{len(rows)} plates' lists for {n} plate(s)",
-                            f"at most {n} lists (one per plate)")
+        if len(rows) > nb:
+            what = "plate(s)" if nb == n else "flexible bodies ([[plate]]s and [[wing]]s)"
+            raise CaseError(key, [list(r) for r in rows], f"{len(rows)} lists for {nb} {what}",
+                            f"at most {nb} lists (one per {'plate' if nb == n else '[[plate]] or [[wing]]'})")
         longest = max(len(r) for r in rows)
         if structure.modes and longest > structure.modes:
             raise CaseError(key, [list(r) for r in rows], f"{longest} modes for a reduced model of "

@@ -27,10 +27,14 @@ DOF_DIRECTION = np.array([2, 2, 2, 2, 0, 1])
 class PlateFE:
     """Constant operators of one plate: K (stiffness), M (mass), scalar mass Ms, shape moments."""
 
-    def __init__(self, mesh: PlateMesh, plate, section: Section, device="cpu", stack: StackThermal = None):
+    def __init__(self, mesh: PlateMesh, plate, section: Section, device="cpu", stack: StackThermal = None,
+                 support="clamped"):
         """``section`` the plate's laminate.Section (case.section_of(i)), ``stack`` its
         through-thickness thermal model (the thermal fields the loads are computed from;
-        default the linear T0/T1 model)."""
+        default the linear T0/T1 model); ``support`` of the root edge: "clamped" (w and its slopes
+        held), "hinged" (w and w_y held, the rotation about the edge w_x, w_xy free: a wing's hinged
+        inboard panel, fe/wing.py) or "none" (an outboard panel, joined to its neighbour by the
+        wing's dof map); the in-plane support of ``plate.root_inplane`` with the first two."""
         self.device = device
         self.mesh = m = mesh
         #: 4 x 4 Gauss points and weights on the unit square (the BFS products are of degree 6)
@@ -80,10 +84,18 @@ class PlateFE:
         # expansion (T0 linear in x and y) is stress-free; "sliding" holds u along the root and v
         # at its midpoint; "clamped" holds u and v along the root (docs/structure.md)
         fixed = np.zeros((m.n_nodes, 6), dtype=bool)
-        fixed[m.root_nodes, :4] = True
+        self.support = support
+        if support == "clamped":
+            fixed[m.root_nodes, :4] = True
+        elif support == "hinged":
+            fixed[m.root_nodes, 0] = fixed[m.root_nodes, 2] = True
+        elif support != "none":
+            raise ValueError(f"support {support!r}: 'clamped', 'hinged' or 'none'")
         self.root_inplane = plate.root_inplane
         mid, end = m.root_nodes[m.ny // 2], m.root_nodes[-1]
-        if self.root_inplane == "clamped":
+        if support == "none":
+            pass
+        elif self.root_inplane == "clamped":
             fixed[m.root_nodes, 4:6] = True
         elif self.root_inplane == "sliding":
             fixed[m.root_nodes, 4] = True
@@ -109,6 +121,21 @@ class PlateFE:
         mom = wp.zeros((ne, 3, 24), dtype=wp.float64, device=self.device)
         kp.launch_constant(self.qp, self.qw, self._origin, self.props, Ke, Me, mom, self.device)
         return self.pattern.matrix(Ke), self.pattern.matrix(Me), mom
+
+    @property
+    def n_elements(self) -> int:
+        return self.mesh.n_elements
+
+    @property
+    def panels(self):
+        """The plates of this body (a wing's panels, fe/wing.py): this plate alone."""
+        return [self]
+
+    def gathers(self):
+        """Per panel (one here): the position among the free dofs of each full dof (-1: held)."""
+        g = np.full(self.n, -1, dtype=np.int64)
+        g[self.free] = np.arange(self.free.size)
+        return [g]
 
     @property
     def mass(self) -> float:

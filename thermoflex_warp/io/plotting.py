@@ -29,6 +29,8 @@ def summary_figure(results, path):
         panels.append("deflection")
     if "root_moment" in a:
         panels.append("root")
+    if "hinge_moment" in a:
+        panels.append("hinge")
     if "tip_temperature_mean" in a:
         panels += ["temperature", "difference", "flux"]
     if "panel_illuminated_fraction" in a:
@@ -40,8 +42,14 @@ def summary_figure(results, path):
     n_plates = a["tip_temperature_mean"].shape[-1] if "tip_temperature_mean" in a else a["tip_deflection"].shape[-1]
     for ax, kind in zip(axes, panels):
         _shade_eclipse(ax, ts, illum)
-        for p in range(n_plates):
-            lab = f"plate {p}" if n_plates > 1 else None
+        n = n_plates
+        if kind == "root":
+            n = a["root_moment"].shape[1]
+        elif kind == "hinge":
+            n = a["hinge_moment"].shape[1]
+        for p in range(n):
+            lab = (f"{'wing' if kind == 'root' else 'hinge' if kind == 'hinge' else 'plate'} {p}"
+                   if n > 1 else None)
             if kind == "deflection":
                 ax.plot(ts, a["tip_deflection"][:, p] * 1e3, label=lab)
                 ax.set_ylabel("tip deflection\n[mm]")
@@ -50,6 +58,9 @@ def summary_figure(results, path):
                 # bending and the flutter load the root with
                 ax.plot(ts, a["root_moment"][:, p, 1], label=lab)
                 ax.set_ylabel("root bending\nmoment M_y [N m]")
+            elif kind == "hinge":
+                ax.plot(ts, a["hinge_moment"][:, p], label=lab)
+                ax.set_ylabel("hinge moment\n[N m]")
             elif kind == "temperature":
                 ax.plot(ts, a["tip_temperature_mean"][:, p], label=lab)
                 ax.set_ylabel("tip mean\ntemperature [K]")
@@ -72,7 +83,7 @@ def summary_figure(results, path):
             ax.set_ylabel("attitude error\n[deg]")
         if kind == "flux":
             ax.legend(loc="upper right", fontsize=7, ncol=3)
-        elif n_plates > 1 and kind != "attitude":
+        elif n > 1 and kind != "attitude":
             ax.legend(loc="upper right", fontsize=7)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel(f"time [{unit}]")

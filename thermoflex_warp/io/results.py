@@ -57,10 +57,16 @@ ARRAYS = {
     "time": Array("s", "(time,)", "time since the start of the run", value=lambda r: r.t),
     "tip_deflection": Array("m", "(time, plate)", "normal deflection at the free-edge midpoint, plate axes",
                             MECHANICAL, lambda r: r.tip_deflections),
-    "root_force": Array("N", "(time, plate, 3)", "force the hub applies to each plate (a one-panel wing) at its "
-                        "root, plate axes", MECHANICAL, lambda r: r.root_loads[0]),
-    "root_moment": Array("N m", "(time, plate, 3)", "moment the hub applies to each plate at its root, about the "
-                         "root point, plate axes", MECHANICAL, lambda r: r.root_loads[1]),
+    "root_force": Array("N", "(time, wing, 3)", "force the hub applies to each wing at its root (a [[plate]]: a "
+                        "one-panel wing; [[plate]]s first, then the [[wing]]s), wing axes", MECHANICAL,
+                        lambda r: r.joint_loads[0]),
+    "root_moment": Array("N m", "(time, wing, 3)", "moment the hub applies to each wing at its root, about the "
+                         "root point, wing axes", MECHANICAL, lambda r: r.joint_loads[1]),
+    "hinge_moment": Array("N m", "(time, hinge)", "moment about each hinge line (the wing's y axis) that the inboard "
+                          "side applies to the panels outboard of it; one joint at each [[wing.panel]]'s inboard "
+                          "edge, wing by wing, inboard first (a line hinge: k_h d + c_h d', d = w_x,out - w_x,in)",
+                          MECHANICAL, lambda r: r.joint_loads[2],
+                          applies=lambda model, i: model.structure is not None and model.structure.n_hinges > 0),
     "attitude_quaternion": Array("-", "(time, 4)", "[x, y, z, w], scalar last, maps hub axes to inertial axes",
                                  value=lambda r: r.quaternion),
     "angular_velocity": Array("rad/s", "(time, 3)", "hub angular velocity, hub axes", value=lambda r: r.angular_velocity),
@@ -80,8 +86,8 @@ ARRAYS = {
                                         "cast per quadrature point; the Earth's shadow is `illumination`, apart)",
                                         THERMAL, lambda r: r.panel_illuminated_fraction,
                                         applies=lambda model, i: model.shadow is not None),
-    "cell_pointing_error_deg": Array("deg", "(time, plate)", "angle between each plate's cell-face normal "
-                                     "(undeformed plate, computed attitude) and the sun direction", THERMAL,
+    "cell_pointing_error_deg": Array("deg", "(time, wing)", "angle between each wing's cell-face normal "
+                                     "(undeformed, computed attitude) and the sun direction", THERMAL,
                                      lambda r: r.cell_pointing_error_deg),
     "tip_temperature_mean": Array("K", "(time, plate)", "T0 at the free-edge midpoint", THERMAL,
                                   lambda r: r.tip_T0),

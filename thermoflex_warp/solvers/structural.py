@@ -294,8 +294,7 @@ class StructuralStepper:
     def reach(self):
         """The reach L [m]: the largest distance of a plate point from the hub centre, |r_root| + |(L, W/2)|
         (a rotation correction dtheta moves the plate points by up to L dtheta); a constant of the structure."""
-        return max(float(np.linalg.norm(b.root)) + float(np.hypot(m.length, 0.5 * m.width))
-                   for b, m in zip(self.st.bodies, self.st.meshes))
+        return max(float(np.linalg.norm(m.root)) + float(np.hypot(m.length, 0.5 * m.width)) for m in self.st.meshes)
 
     def _states(self, s, a_n, a1, h, t_f):
         sc = self.scheme

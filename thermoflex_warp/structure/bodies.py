@@ -139,6 +139,34 @@ class FlexiblePlate:
         U[self.fe.free] = self.expand(q)
         return U.reshape(-1, 6)
 
+    #: the hinges' damping matrix on the elastic coordinates (a wing's, WingBody), None for a plate
+    D_joint = None
+
+    @property
+    def n_panels(self) -> int:
+        return len(self.fe.panels)
+
+    def panel_fields(self, q):
+        """Per panel: its full nodal dof array (n_nodes, 6) of the elastic coordinates q."""
+        if self.n_panels == 1:
+            return [self.nodal(q)]
+        return [U.reshape(-1, 6) for U in self.fe.panel_values(self.expand(q))]
+
+    def panel_project(self, k, rows):
+        """Elastic-coordinate rows of rows (m, n_k) on panel k's full dofs (e.g. a point's
+        interpolation): the transpose of :meth:`panel_fields`."""
+        rows = np.atleast_2d(rows)
+        g = self.fe.gathers()[k]
+        keep = g >= 0
+        out = np.zeros((rows.shape[0], self.fe.free.size))      # g: the position among the free dofs
+        np.add.at(out.T, g[keep], rows[:, keep].T)
+        return self.project(out.T).T
+
+    def panel_states(self, q, qd, qdd):
+        """Per panel: (a body with the panel's invariants, its q, q', q'') -- this body itself for a
+        one-panel body, each panel's own FlexiblePlate for a wing (the root and hinge loads)."""
+        return [(self, q, qd, qdd)]
+
 
 class ReducedPlate(FlexiblePlate):
     """The plate's elastic motion in N clamped modes: q_free = Phi eta, Phi M-orthonormal.
@@ -163,8 +191,16 @@ class ReducedPlate(FlexiblePlate):
         self.B0 = full.B0 @ Phi
         self.M = sp.csr_matrix(Phi.T @ (full.M @ Phi))
         self.K = sp.csr_matrix(Phi.T @ (full.K @ Phi))
-        self.mass, self.s0, self.J0, self.J00 = full.mass, full.s0, full.J0, full.J00
-        self._device_basis()
+        self.mass, self.s0, self.J00 = full.mass, full.s0, full.J00
+        if full.D_joint is not None:
+            self.D_joint = sp.csr_matrix(Phi.T @ (full.D_joint @ Phi))
+        if full.n_panels == 1:
+            self._device_basis()
+
+    def panel_states(self, q, qd, qdd):
+        if self.n_panels == 1:
+            return [(self, q, qd, qdd)]
+        return self.full.panel_states(self.expand(q), self.expand(qd), self.expand(qdd))
 
     def _device_basis(self):
         """The modes over all mesh dofs, (N, n) on the plate's device, for the per-step projection of
@@ -195,3 +231,40 @@ class ReducedPlate(FlexiblePlate):
 
     def project(self, f):
         return self.Phi.T @ f
+
+
+class WingBody(FlexiblePlate):
+    """Invariants of a hinged wing (fe/wing.WingFE): those of its panels, each a FlexiblePlate on its
+    own free dofs, gathered onto the wing's dofs (the shape integrals are sums over the panels; the
+    panels share the wing's axes C).  The root is the wing's (where the drive meets the hub)."""
+
+    def __init__(self, fe, lengths, width):
+        self.fe = fe
+        self.C = np.asarray(fe.C_BP, dtype=float)
+        self.root = np.asarray(fe.root, dtype=float)
+        self.rP = self.C.T @ self.root
+        self.nf = fe.n
+        self.panel_bodies = [FlexiblePlate(p, L, width) for p, L in zip(fe.panels, lengths)]
+        #: per panel: the wing dof of each of the panel's free dofs
+        self.panel_dofs = [g[p.free] for g, p in zip(fe.gathers(), fe.panels)]
+        P = [sp.csr_matrix((np.ones(d.size), (np.arange(d.size), d)), shape=(d.size, self.nf)) for d in self.panel_dofs]
+        zero = sp.csr_matrix((self.nf, self.nf))
+        self.S = [[sum((Pk.T @ pb.S[i][j] @ Pk for Pk, pb in zip(P, self.panel_bodies)), zero).tocsr()
+                   for j in range(3)] for i in range(3)]
+        for row in self.S:
+            for m in row:
+                m.eliminate_zeros()
+        from ..fe.assembly import PatternStack
+        self.S_stack = PatternStack([self.S[i][j] for i in range(3) for j in range(3)])
+        self.Sbar = sum(pb.Sbar @ Pk for pb, Pk in zip(self.panel_bodies, P))
+        self.B0 = sum(np.asarray(pb.B0.reshape(9, -1) @ Pk).reshape(3, 3, -1) for pb, Pk in zip(self.panel_bodies, P))
+        self.M = fe.M
+        self.K = fe.K
+        self.D_joint = fe.D_hinge if fe.D_hinge.nnz else None
+        self.mass = sum(pb.mass for pb in self.panel_bodies)
+        self.s0 = sum(pb.mass * (pb.rP - self.rP) + pb.s0 for pb in self.panel_bodies)
+        self.J00 = sum(pb.J00 for pb in self.panel_bodies)
+
+    def panel_states(self, q, qd, qdd):
+        U, Ud, Udd = (self.expand(x) for x in (q, qd, qdd))
+        return [(pb, U[d], Ud[d], Udd[d]) for pb, d in zip(self.panel_bodies, self.panel_dofs)]

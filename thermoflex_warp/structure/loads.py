@@ -35,11 +35,11 @@ def profile(load, t):
     return float(np.interp(t, load.times, load.values))
 
 
-def point_interpolation(mesh, body, x, y):
-    """N(p): (3, nf) rows giving (u, v, w) [m] at plate point (x, y) from the plate's elastic coordinates."""
+def point_interpolation(mesh, body, x, y, panel=0):
+    """N(p): (3, nf) rows giving (u, v, w) [m] at plate point (x, y) of the body's panel ``panel`` (its
+    mesh ``mesh``) from the body's elastic coordinates."""
     e, s, t = mesh.locate(x, y)
-    fe = body.fe
-    N = np.zeros((3, fe.n))
+    N = np.zeros((3, 6 * mesh.n_nodes))
     corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
     bil = mesh.bilinear_weights(s, t)
     for k, node in enumerate(mesh.connectivity[e]):
@@ -48,7 +48,7 @@ def point_interpolation(mesh, body, x, y):
             N[2, 6 * node + d] = hermite_np(s, mesh.a, ix, d % 2) * hermite_np(t, mesh.b, iy, d // 2)
         N[0, 6 * node + 4] = bil[k]
         N[1, 6 * node + 5] = bil[k]
-    return body.project(N[:, fe.free].T).T
+    return body.panel_project(panel, N)
 
 
 class CaseLoads:
@@ -60,17 +60,19 @@ class CaseLoads:
         self.points = {}
         for k, ld in enumerate(self.loads):
             if ld.type == "plate_force":
-                b, mesh = structure.bodies[ld.plate], structure.meshes[ld.plate]
-                self.points[k] = (point_interpolation(mesh, b, *ld.point), np.array([*ld.point, 0.0]))
+                w, panel = structure.panel_of[ld.plate]
+                b, mesh = structure.bodies[w], structure.meshes[ld.plate]
+                self.points[k] = (point_interpolation(mesh, b, *ld.point, panel=panel), np.array([*ld.point, 0.0]))
 
     def _plate_force(self, k, F, q):
-        """(plate i, its dof slice, N(p), the force C F [N, hub axes], its point u_bar(p) [m, hub axes]) of
-        the plate_force load k with plate-axes force F at elastic coordinates q."""
+        """(plate i, its body's dof slice, N(p), the force C F [N, hub axes], its point u_bar(p) [m, hub
+        axes]) of the plate_force load k with plate-axes force F at elastic coordinates q."""
         i = self.loads[k].plate
-        b = self.st.bodies[i]
+        w, _ = self.st.panel_of[i]
+        b = self.st.bodies[w]
         N, x0 = self.points[k]
-        sl = slice(self.st.offsets[i], self.st.offsets[i + 1])
-        return i, sl, N, b.C @ F, b.root + b.C @ (x0 + N @ q[sl])
+        sl = slice(self.st.offsets[w], self.st.offsets[w + 1])
+        return i, sl, N, b.C @ F, self.st.meshes[i].root + b.C @ (x0 + N @ q[sl])
 
     def at(self, t, A, q):
         st = self.st
@@ -94,7 +96,7 @@ class CaseLoads:
     def on_plates(self, t, q):
         """Per plate (force [N], moment about the hub origin [N m]), hub axes, of the plate_force loads
         at time t (the root loads' external part, Structure.root_loads)."""
-        out = [(np.zeros(3), np.zeros(3)) for _ in self.st.bodies]
+        out = [(np.zeros(3), np.zeros(3)) for _ in self.st.meshes]
         for k, ld in enumerate(self.loads):
             p = profile(ld, t)
             if ld.type != "plate_force" or p == 0.0:

@@ -106,11 +106,12 @@ def tip_scaled_modes(structure, i, count):
     _, Phi = plate_modes(structure, i, count)
     if Phi.shape[1] < count:
         raise ValueError(f"plate {i} has only {Phi.shape[1]} clamped modes, {count} asked for")
-    body, mesh = structure.bodies[i], structure.meshes[i]
+    body = structure.bodies[i]
+    mesh = structure.meshes[structure.layout[i].plates[-1]]                     # the outboard panel's
     edge = np.flatnonzero(np.isclose(mesh.nodes[:, 0], mesh.length))          # the free edge's nodes
     out = np.zeros_like(Phi)
     for j in range(count):
-        U = body.nodal(Phi[:, j])
+        U = body.panel_fields(Phi[:, j])[-1]
         mid = bfs_value(mesh, U.ravel(), *mesh.tip_point)
         disp = U[edge][:, [0, 4, 5]].ravel()
         big = disp[np.argmax(np.abs(disp))]

@@ -60,7 +60,7 @@ class PlateStiffening:
             F = F.copy()
             F[dirs == 2] = 0.0                          # only the in-plane components load the membrane
             N = self._membrane_resultants(F[self.mem], thermal=False)
-            self.unit_N.append(np.zeros((fe.mesh.n_elements, 3)) if N is None else N.numpy()[:, 0, :].copy())
+            self.unit_N.append(np.zeros((fe.n_elements, 3)) if N is None else N.numpy()[:, 0, :].copy())
         self.unit_N = np.array(self.unit_N)
         self._unit = None
 
@@ -119,11 +119,16 @@ class ReducedStiffening:
     def __init__(self, full: PlateStiffening, body: ReducedPlate):
         from .prestress import ModePairs
         self.full, self.body = full, body
+        self.coefficients = full.coefficients
+        self._prestress = None
+        if body.n_panels > 1:            # a wing: the unit Kg projected (the mode products are per plate)
+            P = body.Phi
+            self.pairs = None
+            self.unit = PatternStack([sp.csr_matrix(P.T @ (full.unit.combine(np.eye(12)[k]) @ P)) for k in range(12)])
+            return
         self.pairs = ModePairs(full.body.fe, body.Phi)
         # Phi^T Kg(N_k) Phi by contracting the element-constant unit resultants with the mode products
         self.unit = PatternStack([sp.csr_matrix(K) for K in self.pairs.project_constant(full.unit_N)])
-        self.coefficients = full.coefficients
-        self._prestress = None
 
     inertial = PlateStiffening.inertial          # the same combination, of the projected unit matrices
 
@@ -141,7 +146,10 @@ class ReducedStiffening:
         return self._prestress
 
     def thermal_fast(self, T):
-        """The same matrix as :meth:`thermal`, from the precomputed operator (T host or device)."""
+        """The same matrix as :meth:`thermal`, from the precomputed operator (T host or device; a
+        wing's: the projection of the full Kg, T its panels' host fields)."""
+        if self.pairs is None:
+            return self.thermal(T)
         return self.prestress.matrix(T)
 
 
@@ -153,12 +161,16 @@ class Structure:
         self.device = device
         self.hub_mass = float(case.hub.mass)
         self.hub_inertia = np.array(case.hub.inertia, dtype=float)
-        self.bodies, self.meshes = [], []
-        for i, pl in enumerate(case.plates):
-            mesh = PlateMesh.from_plate(pl) if meshes is None else meshes[i]
-            fe = PlateFE(mesh, pl, case.section_of(i), device, stack=case.stack_of(i))
-            self.meshes.append(mesh)
-            self.bodies.append(FlexiblePlate(fe, pl.length, pl.width))
+        #: the wings (config.wings.WingLayout): one flexible body each; a [[plate]] is a one-panel wing
+        self.layout = case.layout()
+        self.meshes = [PlateMesh.from_plate(pl) if meshes is None else meshes[i] for i, pl in enumerate(case.plates)]
+        #: per plate (panel): (its body, its panel index in the body)
+        self.panel_of = {}
+        self.bodies = []
+        for w, lay in enumerate(self.layout):
+            for k, p in enumerate(lay.plates):
+                self.panel_of[p] = (w, k)
+            self.bodies.append(self._body(case, lay, device, [self.meshes[p] for p in lay.plates]))
         self.n_modes = int(case.structure.modes)
         self.stiffening = case.structure.geometric_stiffening if stiffening is None else stiffening
         self.stiff = [PlateStiffening(b) for b in self.bodies] if self.stiffening else None
@@ -175,6 +187,12 @@ class Structure:
         self.K_ff = _block_diag([b.K for b in self.bodies])
         d = case.damping
         self.D_ff = (float(d.rayleigh_mass) * self.M_ff + float(d.rayleigh_stiffness) * self.K_ff).tocsr()
+        #: the hinges' dampers (wings), added to D_ff
+        self.D_joint = None
+        if any(b.D_joint is not None for b in self.bodies):
+            self.D_joint = _block_diag([b.D_joint if b.D_joint is not None else sp.csr_matrix((b.nf, b.nf))
+                                        for b in self.bodies])
+            self.D_ff = (self.D_ff + self.D_joint).tocsr()
         #: the full model's low-rank modal damping (modal.ModalDamping), None without one; the reduced
         #: model's is the diagonal 2 zeta_i omega_i, added to D_ff
         self.modal = None
@@ -183,6 +201,38 @@ class Structure:
             self.D_ff = (self.D_ff + sp.csr_matrix(reduced_modal_damping(self, ratios))).tocsr()
         elif ratios:
             self.modal = ModalDamping(self, ratios)
+
+    @staticmethod
+    def _body(case, lay, device, meshes):
+        """The flexible body of one wing (its panels' meshes): a FlexiblePlate for a plate clamped to
+        the hub (today's model), a WingBody (fe/wing.py) for hinged panels."""
+        if lay.simple:
+            p = lay.plates[0]
+            pl = case.plates[p]
+            fe = PlateFE(meshes[0], pl, case.section_of(p), device, stack=case.stack_of(p))
+            return FlexiblePlate(fe, pl.length, pl.width)
+        from ..fe.wing import WingFE
+        from .bodies import WingBody
+        fes = []
+        for k, p in enumerate(lay.plates):
+            support = "none" if k > 0 else ("clamped" if lay.joints[0].latched else "hinged")
+            fes.append(PlateFE(meshes[k], case.plates[p], case.section_of(p), device, stack=case.stack_of(p),
+                               support=support))
+        fe = WingFE(fes, lay.joints, lay.root)
+        return WingBody(fe, [case.plates[p].length for p in lay.plates], case.plates[lay.plates[0]].width)
+
+    def plate_fields(self, q):
+        """Per plate (panel, case.plates order): its full nodal dof array (n_nodes, 6) of q."""
+        out = [None] * len(self.meshes)
+        for lay, b, qb in zip(self.layout, self.bodies, self.split(q)):
+            for p, U in zip(lay.plates, b.panel_fields(qb)):
+                out[p] = U
+        return out
+
+    @property
+    def n_hinges(self) -> int:
+        """The joints of the [[wing]]s (one at each panel's inboard edge; [[plate]]s have none)."""
+        return sum(lay.n_panels for lay in self.layout if lay.section is not None)
 
     def damping_force(self, qd):
         """D q' [N] (Rayleigh and modal)."""
@@ -196,6 +246,8 @@ class Structure:
         mode first) in place of the case's."""
         d = self.case.damping
         D = (float(d.rayleigh_mass) * self.M_ff + float(d.rayleigh_stiffness) * self.K_ff).toarray()
+        if self.D_joint is not None:
+            D = D + self.D_joint.toarray()
         return D + modal_damping_matrix(self, d.ratios() if ratios is None else list(ratios))
 
     def bending_membrane_groups(self):
@@ -294,11 +346,21 @@ class Structure:
         return _block_diag(blocks)
 
     def thermal_state(self, T_plates):
-        """(elastic load vector, thermal-prestress Kg or None) of the plates' (T0, T1) fields, with one
-        thermal-load kernel launch per plate."""
+        """(elastic load vector, thermal-prestress Kg or None) of the plates' (T0, T1) fields (one per
+        plate, case.plates order), with one thermal-load kernel launch per plate."""
         loads, kgs = [], []
         reduced = self.n_modes > 0
-        for i, (b, T) in enumerate(zip(self.bodies, T_plates)):
+        for i, (b, lay) in enumerate(zip(self.bodies, self.layout)):
+            if b.n_panels > 1:                      # a wing: its panels' loads scattered on the host
+                Ts = [T_plates[p] for p in lay.plates]
+                if isinstance(Ts[0], wp.array):
+                    Ts = [T.numpy() for T in Ts]
+                f_free = b.fe.thermal_load(Ts)
+                loads.append(b.project(f_free))
+                if self.stiffening:
+                    kgs.append(self.stiff[i].thermal(Ts) if reduced else self.stiff[i].thermal_from_load(f_free))
+                continue
+            T = T_plates[lay.plates[0]]
             if isinstance(T, wp.array):             # device temperatures (krylov): the load stays there
                 f_dev = b.fe.thermal_load_device(T)
                 f_free = None if reduced else f_dev.numpy()[b.fe.free]
@@ -313,55 +375,71 @@ class Structure:
 
     def thermal_loads(self, T_plates):
         """Elastic-dof load vector of the thermal resultants (free dofs)."""
-        return np.concatenate([b.project(b.fe.thermal_load(T)[b.fe.free]) for b, T in zip(self.bodies, T_plates)])
+        return self.thermal_state(T_plates)[0]
 
     # ------------------------------------------------------------------ outputs
     def root_loads(self, A, Rdd, w, wd, q, qd, qdd, external=None):
-        """(forces [N], moments [N m]), each (n_plates, 3) in plate axes: the load the hub applies to
-        each plate at its root, the moment about the root point r_root.  From each plate's own momentum
-        balance in the floating frame (docs/structure.md, 'Root loads'), a_hub = A^T R'' (hub axes):
+        """(forces [N], moments [N m]), each (n_wings, 3) in wing axes: the load the hub applies to
+        each wing (a [[plate]]: a one-panel wing) at its root, the moment about the root point r_root.
+        From the momentum balance of each panel in the floating frame (docs/structure.md, 'Root
+        loads'), a_hub = A^T R'' (hub axes):
 
             F   = m a_hub + w' x S + w x (w x S) + 2 w x (Sb q') + Sb q''                    - F_ext
             M_O = S x a_hub + I w' + w x (I w) + 2 int rho u x (w x u') + M_wf q''          - M_ext,O
             M_root = M_O - r_root x F
 
-        (S, I, M_wf, Sb the plate's first moment, inertia about the hub origin, rotation and translation
-        couplings; thermal loads are internal and do not appear).  ``external``: per plate (F_ext, M_ext,O)
-        in hub axes (CaseLoads.on_plates) or None."""
+        (S, I, M_wf, Sb the panel's first moment, inertia about the hub origin, rotation and translation
+        couplings; thermal loads are internal and do not appear), summed over the wing's panels.
+        ``external``: per plate (F_ext, M_ext,O) in hub axes (CaseLoads.on_plates) or None."""
+        F, M, _ = self.joint_loads(A, Rdd, w, wd, q, qd, qdd, external)
+        return F, M
+
+    def joint_loads(self, A, Rdd, w, wd, q, qd, qdd, external=None):
+        """(root forces, root moments, hinge moments): :meth:`root_loads` and, for each joint of the
+        [[wing]]s (one at each panel's inboard edge, wing by wing, inboard first), the moment [N m]
+        about the hinge line (the wing's y axis) that the inboard side applies to the panels outboard of
+        it, from their momentum balance about the hinge-line midpoint (panel k's root): for a line
+        hinge the spring's k_h d + c_h d' (d the rotation jump w_x^out - w_x^in, fe/wing.py)."""
         a_hub = np.asarray(A).T @ np.asarray(Rdd)
-        forces, moments = [], []
-        for k, (b, qp, qdp, qddp) in enumerate(zip(self.bodies, self.split(q), self.split(qd), self.split(qdd))):
-            B = b.B(qp)
-            S = b.first_moment(qp)
-            I = b.inertia(qp, B)
-            Sb = b.translation_coupling()
-            F = (b.mass * a_hub + np.cross(wd, S) + np.cross(w, np.cross(w, S)) + 2.0 * np.cross(w, Sb @ qdp)
-                 + Sb @ qddp)
-            M = (np.cross(S, a_hub) + I @ wd + np.cross(w, I @ w) + b.gyroscopic_moment(w, qdp, B)
-                 + b.rotation_coupling(B) @ qddp)
-            if external is not None:
-                F = F - external[k][0]
-                M = M - external[k][1]
-            M = M - np.cross(b.root, F)
-            forces.append(b.C.T @ F)
-            moments.append(b.C.T @ M)
-        return np.array(forces), np.array(moments)
+        forces, moments, hinges = [], [], []
+        for b, lay, qb, qdb, qddb in zip(self.bodies, self.layout, self.split(q), self.split(qd), self.split(qdd)):
+            parts = []
+            for p, (pb, qp, qdp, qddp) in zip(lay.plates, b.panel_states(qb, qdb, qddb)):
+                B = pb.B(qp)
+                S = pb.first_moment(qp)
+                I = pb.inertia(qp, B)
+                Sb = pb.translation_coupling()
+                Fp = (pb.mass * a_hub + np.cross(wd, S) + np.cross(w, np.cross(w, S)) + 2.0 * np.cross(w, Sb @ qdp)
+                      + Sb @ qddp)
+                Mp = (np.cross(S, a_hub) + I @ wd + np.cross(w, I @ w) + pb.gyroscopic_moment(w, qdp, B)
+                      + pb.rotation_coupling(B) @ qddp)
+                if external is not None:
+                    Fp = Fp - external[p][0]
+                    Mp = Mp - external[p][1]
+                parts.append((Fp, Mp, self.meshes[p].root))
+            Fw, Mw = sum(x[0] for x in parts), sum(x[1] for x in parts)
+            forces.append(b.C.T @ Fw)
+            moments.append(b.C.T @ (Mw - np.cross(b.root, Fw)))
+            if lay.section is not None:
+                for k in range(len(parts)):
+                    Fk, Mk = sum(x[0] for x in parts[k:]), sum(x[1] for x in parts[k:])
+                    hinges.append(float((b.C.T @ (Mk - np.cross(parts[k][2], Fk)))[1]))
+        return np.array(forces), np.array(moments), np.array(hinges)
 
     def tip_deflections(self, q):
         """Normal deflection w at each plate's free-edge midpoint [m, plate axes] (BFS interpolation)."""
-        out = []
-        for b, mesh, qp in zip(self.bodies, self.meshes, self.split(q)):
-            out.append(bfs_value(mesh, b.nodal(qp).ravel(), *mesh.tip_point))
-        return np.array(out)
+        return np.array([bfs_value(mesh, U.ravel(), *mesh.tip_point) for mesh, U in zip(self.meshes, self.plate_fields(q))])
 
     def nodal_slopes_device(self, q, outs):
         """Fill the device arrays ``outs`` (one (n_nodes, 4) per plate) with the slope fields of q:
-        expanded on the device for the reduced basis, copied from the host otherwise."""
-        for b, qp, out in zip(self.bodies, self.split(q), outs):
-            if self.n_modes > 0:
-                b.slopes_device(qp, out)
-            else:
-                out.assign(b.nodal(qp)[:, :4].copy())
+        expanded on the device for the reduced basis of a plate, copied from the host otherwise."""
+        host = None
+        for b, lay, qp in zip(self.bodies, self.layout, self.split(q)):
+            if self.n_modes > 0 and b.n_panels == 1:
+                b.slopes_device(qp, outs[lay.plates[0]])
+                continue
+            for p, U in zip(lay.plates, b.panel_fields(qp)):
+                outs[p].assign(np.ascontiguousarray(U[:, :4]))
         return outs
 
 
