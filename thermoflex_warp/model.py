@@ -32,6 +32,7 @@ from .solvers.integrator import FirstOrderAlpha
 from .solvers.mechanical import structural_stepper
 from .solvers.structural import SecondOrderAlpha
 from .state import State
+from .structure.drives import drives_of
 from .structure.loads import CaseLoads
 from .structure.modal import initial_modal_state
 from .structure.system import Structure
@@ -61,6 +62,9 @@ class Model:
         self.thermal_scheme = FirstOrderAlpha(float(sol.rho_inf))
         self.structural_scheme = SecondOrderAlpha(float(sol.rho_inf))
         self.structure = self.thermal = self.loads = self.shadow = None
+        #: plate -> the moving drive that turns it (structure/drives.py)
+        self.plate_drives = {p: d for lay, d in zip(case.layout(), drives_of(case.layout()))
+                             if d is not None and d.moving for p in lay.plates}
         self.heaters, self.warnings = [], []
         with wp.ScopedDevice(self.device):
             self.meshes = [PlateMesh.from_plate(p) for p in case.plates]
@@ -124,9 +128,11 @@ class Model:
         A_nom, _ = self.attitude.nominal(t)
         A_heat, deformed = heating_view(self.coupling, A_nom, A)
         slopes = self.slopes(q) if (deformed and q is not None) else [None] * len(self.heaters)
+        turn = {p: d.rotation(t) for p, d in self.plate_drives.items()}      # the drives' turn at t
         if self.shadow is not None:           # the shadow mesh sees what the heating sees
-            self.shadow.refit(slopes)
-        return env, [h.params(env, A_heat, deformed) for h in self.heaters], slopes
+            self.shadow.refit(slopes, {p: R @ self.meshes[p].C_BP for p, R in turn.items()})
+        return env, [h.params(env, A_heat @ turn[i] if i in turn else A_heat, deformed)
+                     for i, h in enumerate(self.heaters)], slopes
 
     def fluxes(self, t, A, q=None):
         """Absorbed fluxes at every quadrature point, one device array (6, nq, n_elements) [W/m^2] a

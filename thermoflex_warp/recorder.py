@@ -49,8 +49,10 @@ class RecordPoint:
         sun = np.asarray(self.environment.sun, dtype=float)
         out = []
         for lay in m.case.layout():
-            mesh, pl = m.meshes[lay.plates[0]], m.case.plates[lay.plates[0]]
-            n = s.A @ mesh.C_BP[:, 2] * (1.0 if pl.cell_face == "top" else -1.0)
+            p0 = lay.plates[0]
+            mesh, pl = m.meshes[p0], m.case.plates[p0]
+            turn = m.plate_drives[p0].rotation(s.t) if p0 in m.plate_drives else np.eye(3)
+            n = s.A @ turn @ mesh.C_BP[:, 2] * (1.0 if pl.cell_face == "top" else -1.0)
             out.append(np.degrees(np.arccos(np.clip(n @ sun / np.linalg.norm(sun), -1.0, 1.0))))
         return np.array(out)
 
@@ -146,12 +148,21 @@ class RecordPoint:
     def joint_loads(self):
         """:attr:`root_loads` and the hinge moments (hinge,) [N m] (Structure.joint_loads)."""
         m, s = self.model, self.state
+        m.structure.set_time(s.t)
         ext = m.loads.on_plates(s.t, s.q) if m.loads is not None else None
         return m.structure.joint_loads(s.A, s.Rdd, s.w, s.wd, s.q, s.qd, s.qdd, ext)
+
+    @property
+    def drive_angle(self):
+        """(wing,) drive angles [rad] (structure/drives.py; 0 for a [[plate]])."""
+        from .structure.drives import drives_of
+        lay = self.model.case.layout()
+        return np.array([0.0 if d is None else d.kinematics(self.t)[0] for d in drives_of(lay)])
 
     @cached_property
     def _momenta(self):
         s = self.state
+        self.model.structure.set_time(s.t)
         return self.model.structure.momenta(s.A, s.R, s.Rd, s.w, s.q, s.qd)
 
     @property

@@ -386,11 +386,22 @@ def first_clamped_frequency_estimate(plate: PlateSection, section) -> float:
     return omega / (2.0 * math.pi)
 
 
+def _mode_plate(case: Case, i: int):
+    """The plate whose cantilever estimate bounds plate i's first mode: itself, or for a wing's panel
+    the whole wing as one latched cantilever of that panel's section (hinges and the other panels
+    only lower the wing's first frequency; a panel alone is no cantilever)."""
+    for wing in case.wings:
+        if i in wing.panels:
+            from dataclasses import replace
+            return replace(case.plates[i], length=sum(case.plates[p].length for p in wing.panels))
+    return case.plates[i]
+
+
 def time_step_limit(case: Case) -> tuple[float, int]:
     """(largest structural dt [s] = 1/20 of the shortest first clamped-mode period, index
     of the plate that sets it)."""
-    periods = [1.0 / first_clamped_frequency_estimate(p, case.section_of(i))
-               for i, p in enumerate(case.plates)]
+    periods = [1.0 / first_clamped_frequency_estimate(_mode_plate(case, i), case.section_of(i))
+               for i in range(len(case.plates))]
     i = min(range(len(periods)), key=periods.__getitem__)
     return periods[i] / 20.0, i
 
@@ -401,10 +412,10 @@ def check_time_step(case: Case, dt: float | None = None) -> None:
     dt = case.solver.dt if dt is None else float(dt)
     limit, i = time_step_limit(case)
     if not dt <= limit:
-        f1 = first_clamped_frequency_estimate(case.plates[i], case.section_of(i))
+        f1 = first_clamped_frequency_estimate(_mode_plate(case, i), case.section_of(i))
         raise CaseError(
             "solver.dt", dt, "over a twentieth of the first clamped-mode period",
             f"<= {limit:.4g} [s]",
-            detail=(f"over a twentieth of the first clamped-mode period of plate {i} "
+            detail=(f"over a twentieth of the first clamped-mode period of {case.plate_key(i)} "
                     f"(f1 ~ {f1:.4g} Hz, period {1.0 / f1:.4g} s), allowed: <= {limit:.4g} [s] "
                     "(use solver.thermal_dt for thermal-only runs)"))

@@ -24,7 +24,7 @@ from .schema import (
 
 DRIVES = ("fixed", "prescribed", "sun-tracking")
 #: drives the dynamics implements today (the others are refused with a clear message)
-IMPLEMENTED_DRIVES = ("fixed",)
+IMPLEMENTED_DRIVES = ("fixed", "prescribed")
 #: keys a panel takes from the wing, not from its own table
 WING_GEOMETRY = ("root", "span_axis", "normal_axis")
 
@@ -66,7 +66,10 @@ class WingSection:
     #: [deg] the drive angle of a fixed drive (the panels' normal turned about the span axis)
     drive_angle_deg: float = _f(0.0, within(-360.0, 360.0, "deg"))
     yoke_length: float = _f(0.0, within(0.0, 1000.0, "m"))
+    #: [rad/s] the prescribed drive's rate, reached from rest over ``drive_spin_up``
     drive_rate: float = _f(0.0, within(-10.0, 10.0, "rad/s"))
+    #: [s] the prescribed drive's smooth start: the rate rises as (1 - cos(pi t / T)) / 2 (0: at once)
+    drive_spin_up: float = _f(0.0, within(0.0, 1e7, "s"))
     kp: float = _f(0.0, within(0.0, 1e9, "N m/rad"))
     kd: float = _f(0.0, within(0.0, 1e9, "N m s/rad"))
     rate_limit: float = _f(0.01, within(1e-9, 10.0, "rad/s", open_lo=True))
@@ -81,8 +84,8 @@ class WingSection:
                             f"not perpendicular to span_axis (n . s = {dot:.3g})",
                             "a unit vector with |n . span_axis| <= 1e-6")
         if self.drive not in IMPLEMENTED_DRIVES:
-            raise CaseError(f"{path}.drive", self.drive, "not implemented yet in this version (issue 17: the drive "
-                            "dynamics)", " | ".join(f'"{d}"' for d in IMPLEMENTED_DRIVES))
+            raise CaseError(f"{path}.drive", self.drive, "not implemented yet in this version (issue 17: the sun-"
+                            "tracking drive's servo)", " | ".join(f'"{d}"' for d in IMPLEMENTED_DRIVES))
         return self
 
     def axes(self):

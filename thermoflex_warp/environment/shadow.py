@@ -71,6 +71,7 @@ class SelfShadow:
         self.indices = wp.array(np.concatenate(tris).ravel(), dtype=wp.int32, device=device)
         self.mesh = wp.Mesh(points=self.points, indices=self.indices)
         max_t = 8.0 * self.extent + 1.0        # longer than any chord of the scene, bent plates included
+        self._max_t = max_t
         self.geometry = [ks.make_geometry(self.mesh.id, m.root, m.C_BP, self.eps, max_t) for m in self.meshes]
         self._xy = [wp.array(m.nodes, dtype=wp.float64, device=device) for m in self.meshes]
         self._zero = [wp.zeros((m.n_nodes, 4), dtype=wp.float64, device=device) for m in self.meshes]
@@ -85,12 +86,17 @@ class SelfShadow:
         """Quadrature points over all plates (each cast at most one ray a call)."""
         return sum(m.n_elements * m.quadrature[0].shape[0] for m in self.meshes)
 
-    def refit(self, slopes=None):
+    def refit(self, slopes=None, axes=None):
         """Move the plate nodes to the deflection w of ``slopes`` (per plate a device (n_nodes, 4)
-        slope field, or None: undeformed) and refit the BVH."""
+        slope field, or None: undeformed) and refit the BVH; ``axes``: {plate: C} the current axes of
+        plates that a drive turns (hub axes; about an axis through the root, which stays)."""
         slopes = [None] * len(self.meshes) if slopes is None else slopes
-        for m, xy, sl, z, off in zip(self.meshes, self._xy, slopes, self._zero, self.offsets):
-            ks.launch_mesh_points(xy, z if sl is None else sl, m.root, m.C_BP, off, self.points, self.device)
+        axes = axes or {}
+        for i, (m, xy, sl, z, off) in enumerate(zip(self.meshes, self._xy, slopes, self._zero, self.offsets)):
+            C = axes.get(i, m.C_BP)
+            if i in axes:
+                self.geometry[i] = ks.make_geometry(self.mesh.id, m.root, C, self.eps, self._max_t)
+            ks.launch_mesh_points(xy, z if sl is None else sl, m.root, C, off, self.points, self.device)
         self.mesh.refit()
 
     # ------------------------------------------------------------------ ray casts of one plate

@@ -67,6 +67,12 @@ ARRAYS = {
                           "edge, wing by wing, inboard first (a line hinge: k_h d + c_h d', d = w_x,out - w_x,in)",
                           MECHANICAL, lambda r: r.joint_loads[2],
                           applies=lambda model, i: model.structure is not None and model.structure.n_hinges > 0),
+    "drive_angle": Array("rad", "(time, wing)", "each wing's drive angle about its span (drive) axis, from the "
+                         "case's normal_axis (0 for a [[plate]])", value=lambda r: r.drive_angle,
+                         applies=lambda model, i: bool(model.case.wings)),
+    "drive_torque": Array("N m", "(time, wing)", "torque each wing's drive applies to the wing about the drive "
+                          "axis (its reaction acts on the hub): root_moment's span component", MECHANICAL,
+                          lambda r: r.joint_loads[1][:, 0], applies=lambda model, i: bool(model.case.wings)),
     "attitude_quaternion": Array("-", "(time, 4)", "[x, y, z, w], scalar last, maps hub axes to inertial axes",
                                  value=lambda r: r.quaternion),
     "angular_velocity": Array("rad/s", "(time, 3)", "hub angular velocity, hub axes", value=lambda r: r.angular_velocity),

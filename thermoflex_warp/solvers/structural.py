@@ -182,6 +182,7 @@ class StructuralStepper:
     # ------------------------------------------------------------------ equations
     def _mass_and_forces(self, s, t, Rdd, wd):
         st = self.st
+        st.set_time(t)                      # the drives' turn at the instant of the balance
         Bs, S, I, Mwf, Sb = st.state_terms(s.q)
         Kg = st.geometric_stiffness(s.A, Rdd, s.w, wd)
         if self.kg_thermal is not None:

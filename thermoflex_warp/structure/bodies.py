@@ -142,6 +142,25 @@ class FlexiblePlate:
     #: the hinges' damping matrix on the elastic coordinates (a wing's, WingBody), None for a plate
     D_joint = None
 
+    # ------------------------------------------------------------------ a turning frame (drives)
+    def _keep_reference(self):
+        if getattr(self, "C_ref", None) is None:
+            rP = self.rP
+            self.C_ref, self.rP_ref = self.C.copy(), rP.copy()
+            #: B0 and J00 without their root terms (wing-fixed, the same at every drive angle)
+            self._B0_loc = self.B0 - np.einsum("ik,j->ijk", self.Sbar, rP)
+            self._J0_loc = self.J00 - (self.mass * np.outer(rP, rP) + np.outer(rP, self.s0) + np.outer(self.s0, rP))
+
+    def set_axes(self, C):
+        """Turn the body's axes to C (hub axes; a drive's rotation about an axis through the root):
+        rP = C^T r_root changes, and with it the invariants that hold it, B0 and J00."""
+        self._keep_reference()
+        self.C = np.asarray(C, dtype=float)
+        rP = self.C.T @ self.root
+        self.rP = rP
+        self.B0 = self._B0_loc + np.einsum("ik,j->ijk", self.Sbar, rP)
+        self.J00 = self._J0_loc + self.mass * np.outer(rP, rP) + np.outer(rP, self.s0) + np.outer(self.s0, rP)
+
     @property
     def n_panels(self) -> int:
         return len(self.fe.panels)
@@ -196,6 +215,10 @@ class ReducedPlate(FlexiblePlate):
             self.D_joint = sp.csr_matrix(Phi.T @ (full.D_joint @ Phi))
         if full.n_panels == 1:
             self._device_basis()
+
+    def set_axes(self, C):
+        FlexiblePlate.set_axes(self, C)
+        self.full.set_axes(C)
 
     def panel_states(self, q, qd, qdd):
         if self.n_panels == 1:
@@ -264,6 +287,11 @@ class WingBody(FlexiblePlate):
         self.mass = sum(pb.mass for pb in self.panel_bodies)
         self.s0 = sum(pb.mass * (pb.rP - self.rP) + pb.s0 for pb in self.panel_bodies)
         self.J00 = sum(pb.J00 for pb in self.panel_bodies)
+
+    def set_axes(self, C):
+        FlexiblePlate.set_axes(self, C)
+        for pb in self.panel_bodies:
+            pb.set_axes(C)
 
     def panel_states(self, q, qd, qdd):
         U, Ud, Udd = (self.expand(x) for x in (q, qd, qdd))

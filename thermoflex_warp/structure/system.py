@@ -26,6 +26,7 @@ import warp as wp
 from ..fe import linalg
 from ..fe.assembly import PatternStack
 from .bodies import FlexiblePlate, ReducedPlate
+from .drives import drives_of, relative_momentum, relative_terms
 from .modal import ModalDamping, modal_damping_matrix, reduced_modal_damping
 from ..fe.mesh import PlateMesh
 from ..fe.plate import PlateFE, bfs_value
@@ -163,6 +164,11 @@ class Structure:
         self.hub_inertia = np.array(case.hub.inertia, dtype=float)
         #: the wings (config.wings.WingLayout): one flexible body each; a [[plate]] is a one-panel wing
         self.layout = case.layout()
+        #: one Drive a wing (structure/drives.py; None for a [[plate]]); the moving ones turn their body
+        self.drives = drives_of(self.layout)
+        self._moving = [k for k, d in enumerate(self.drives) if d is not None and d.moving]
+        self._relative = {}                #: body -> (Omega, Omega') [rad/s, rad/s^2, hub axes] at _time
+        self._time = None
         self.meshes = [PlateMesh.from_plate(pl) if meshes is None else meshes[i] for i, pl in enumerate(case.plates)]
         #: per plate (panel): (its body, its panel index in the body)
         self.panel_of = {}
@@ -229,6 +235,24 @@ class Structure:
                 out[p] = U
         return out
 
+    def set_time(self, t):
+        """Turn the bodies of moving drives to their axes at time t [s] (and keep their relative
+        angular velocity and acceleration): every later call sees the structure at t."""
+        if not self._moving or self._time == t:
+            return
+        self._time = t
+        for k in self._moving:
+            d, b = self.drives[k], self.bodies[k]
+            _, rate, acc = d.kinematics(t)
+            b._keep_reference()
+            b.set_axes(d.rotation(t) @ b.C_ref)
+            self._relative[k] = (rate * d.axis, acc * d.axis)
+
+    def drive_state(self, t):
+        """(drive angles [rad], their rates [rad/s]) of the wings at time t (0 for a [[plate]])."""
+        kin = [(0.0, 0.0, 0.0) if d is None else d.kinematics(t) for d in self.drives]
+        return np.array([k[0] for k in kin]), np.array([k[1] for k in kin])
+
     @property
     def n_hinges(self) -> int:
         """The joints of the [[wing]]s (one at each panel's inboard edge; [[plate]]s have none)."""
@@ -293,8 +317,12 @@ class Structure:
         """(linear momentum [N s], angular momentum about the system centre of mass [N m s]), inertial axes."""
         Bs, S, I, Mwf, Sb = self.state_terms(q)
         v_rel = np.cross(w, S) + Sb @ qd                 # int rho (w x u_bar + N_bar q'), hub axes
+        h_rel = I @ w + Mwf @ qd
+        for k, (Om, _) in self._relative.items():         # the drives' turns relative to the hub
+            dv, dh = relative_momentum(self.bodies[k], Om, self.split(q)[k], Bs[k])
+            v_rel, h_rel = v_rel + dv, h_rel + dh
         p = self.mass * Rd + A @ v_rel
-        H_O = self.mass * np.cross(R, Rd) + np.cross(R, A @ v_rel) + np.cross(A @ S, Rd) + A @ (I @ w + Mwf @ qd)
+        H_O = self.mass * np.cross(R, Rd) + np.cross(R, A @ v_rel) + np.cross(A @ S, Rd) + A @ h_rel
         r_c = R + A @ S / self.mass
         return p, H_O - np.cross(r_c, p)
 
@@ -305,8 +333,21 @@ class Structure:
         if not self.stiffening:
             return None
         a_hub = A.T @ Rdd
-        return _block_diag([st.inertial(b.C.T @ a_hub, b.C.T @ wd, b.C.T @ w)
-                            for b, st in zip(self.bodies, self.stiff)])
+        blocks = []
+        for k, (b, st) in enumerate(zip(self.bodies, self.stiff)):
+            if k not in self._relative:
+                blocks.append(st.inertial(b.C.T @ a_hub, b.C.T @ wd, b.C.T @ w))
+                continue
+            # a turning wing: the frame's own rate w + Omega, acceleration w' + Omega' + w x Omega, origin
+            # on the drive axis at r; the unit loads hold the reference root term rP_ref (drives.py)
+            Om, Omd = self._relative[k]
+            ww, wwd = w + Om, wd + Omd + np.cross(w, Om)
+            r = b.root
+            a_root = a_hub + np.cross(wd, r) + np.cross(w, np.cross(w, r))
+            wP, wdP = b.C.T @ ww, b.C.T @ wwd
+            E_P = skew(wdP) + skew_square(wP)
+            blocks.append(st.inertial(b.C.T @ a_root - E_P @ b.rP_ref, wdP, wP))
+        return _block_diag(blocks)
 
     def elastic_forces(self, w, q, qd, Bs, Kg=None, f_ext=None):
         """f_ext - f_cf - f_cor - D q' - (K + Kg) q (free dofs)."""
@@ -316,8 +357,11 @@ class Structure:
         if Kg is not None:
             f -= Kg @ q
         parts = []
-        for b, qp, qdp, B in zip(self.bodies, self.split(q), self.split(qd), Bs):
-            parts.append(b.centrifugal(w, B) + b.coriolis(w, qdp))
+        for k, (b, qp, qdp, B) in enumerate(zip(self.bodies, self.split(q), self.split(qd), Bs)):
+            fk = b.centrifugal(w, B) + b.coriolis(w, qdp)
+            if k in self._relative:
+                fk = fk + relative_terms(b, *self._relative[k], w, qp, qdp, B)[2]
+            parts.append(fk)
         f -= np.concatenate(parts)
         if f_ext is not None:
             f += f_ext
@@ -329,6 +373,10 @@ class Structure:
         Qw = -np.cross(w, I @ w)
         for b, qdp, B in zip(self.bodies, self.split(qd), Bs):
             Qw -= b.gyroscopic_moment(w, qdp, B)
+        for k, rel in self._relative.items():
+            F, M, _ = relative_terms(self.bodies[k], *rel, w, self.split(q)[k], self.split(qd)[k], Bs[k])
+            QR = QR - A @ F
+            Qw = Qw - M
         if torque is not None:
             Qw += torque
         return QR, Qw
@@ -402,7 +450,8 @@ class Structure:
         hinge the spring's k_h d + c_h d' (d the rotation jump w_x^out - w_x^in, fe/wing.py)."""
         a_hub = np.asarray(A).T @ np.asarray(Rdd)
         forces, moments, hinges = [], [], []
-        for b, lay, qb, qdb, qddb in zip(self.bodies, self.layout, self.split(q), self.split(qd), self.split(qdd)):
+        for k, (b, lay, qb, qdb, qddb) in enumerate(zip(self.bodies, self.layout, self.split(q), self.split(qd),
+                                                        self.split(qdd))):
             parts = []
             for p, (pb, qp, qdp, qddp) in zip(lay.plates, b.panel_states(qb, qdb, qddb)):
                 B = pb.B(qp)
@@ -413,6 +462,9 @@ class Structure:
                       + Sb @ qddp)
                 Mp = (np.cross(S, a_hub) + I @ wd + np.cross(w, I @ w) + pb.gyroscopic_moment(w, qdp, B)
                       + pb.rotation_coupling(B) @ qddp)
+                if k in self._relative:                  # the drive's turn
+                    Fe, Me, _ = relative_terms(pb, *self._relative[k], w, qp, qdp, B)
+                    Fp, Mp = Fp + Fe, Mp + Me
                 if external is not None:
                     Fp = Fp - external[p][0]
                     Mp = Mp - external[p][1]

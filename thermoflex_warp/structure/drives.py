@@ -1,0 +1,96 @@
+"""Solar-array drives: the wing frame turning relative to the hub about the drive axis (docs/wings.md).
+
+A wing's panels sit, in hub axes, at u = r + C(t) (x0 + N q) with r the wing root (on the drive
+axis s) and C(t) = R_s(psi(t)) C_ref, C_ref the panels' axes at the case's ``drive_angle_deg`` and
+psi = phi - phi0 the drive's turn since.  A drive is rheonomic here: phi(t) is a function of time
+(``fixed``: constant; ``prescribed``: phi0 + the rate ``drive_rate`` reached over ``drive_spin_up``
+seconds by a smooth (1 - cos) start), so the hub, the wing and the drive's torque follow from the
+equations of motion with the wing's relative angular velocity Omega = phi' s and acceleration
+Omega' = phi'' s (structure/system.py).  The torque the drive applies to the wing is the root
+moment's component on the drive axis.
+"""
+import math
+
+import numpy as np
+
+from ..rotations import rotvec_to_matrix
+
+
+class Drive:
+    """phi(t) [rad], phi'(t) [rad/s], phi''(t) [rad/s^2] of one wing's drive and its rotation R_s(psi)."""
+
+    def __init__(self, section):
+        self.kind = section.drive
+        self.axis = np.asarray(section.span_axis, dtype=float)
+        self.axis = self.axis / np.linalg.norm(self.axis)
+        self.phi0 = math.radians(section.drive_angle_deg)
+        self.rate = float(section.drive_rate) if self.kind == "prescribed" else 0.0
+        self.spin_up = float(section.drive_spin_up)
+
+    @property
+    def moving(self) -> bool:
+        return self.rate != 0.0
+
+    def kinematics(self, t):
+        """(phi, phi', phi'') at time t [s]."""
+        t = float(t)
+        T, w = self.spin_up, self.rate
+        if w == 0.0:
+            return self.phi0, 0.0, 0.0
+        if T <= 0.0 or t >= T:
+            lag = 0.5 * w * T if T > 0.0 else 0.0          # the angle the smooth start lags behind
+            return self.phi0 + w * t - lag, w, 0.0
+        if t <= 0.0:
+            return self.phi0, 0.0, 0.0
+        x = math.pi * t / T
+        phi = self.phi0 + 0.5 * w * (t - T / math.pi * math.sin(x))
+        return phi, 0.5 * w * (1.0 - math.cos(x)), 0.5 * w * math.pi / T * math.sin(x)
+
+    def rotation(self, t):
+        """R_s(phi(t) - phi0): hub axes, the wing's turn since the case's drive angle."""
+        return rotvec_to_matrix((self.kinematics(t)[0] - self.phi0) * self.axis)
+
+
+def drives_of(layout):
+    """One Drive a wing (None for a [[plate]], clamped to the hub)."""
+    return [None if lay.section is None else Drive(lay.section) for lay in layout]
+
+
+# ------------------------------------------------------------------ the turning frame's inertia terms
+def _skew(v):
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+_EPS = np.zeros((3, 3, 3))
+_EPS[0, 1, 2] = _EPS[1, 2, 0] = _EPS[2, 0, 1] = 1.0
+_EPS[0, 2, 1] = _EPS[2, 1, 0] = _EPS[1, 0, 2] = -1.0
+
+
+def relative_terms(b, Om, Omd, w, q, qd, B):
+    """The inertia of a body's turn relative to the hub (Omega = phi' s, Omega' = phi'' s, hub axes)
+    beyond the hub-frame terms: with rho = u - r (r on the drive axis) and v_e = C N q' the extra
+    acceleration of each point is
+
+        e = E rho + 2 Omega x v_e,     E = skew(Omega') + skew(Omega)^2 + 2 skew(w) skew(Omega)
+
+    Returns (int e dm [N/kg kg: hub axes], int u x e dm [about the hub origin, hub axes], int N^T C^T e dm
+    [elastic coordinates]): the body's extra translational, rotational and elastic inertia forces."""
+    E = _skew(Omd) + _skew(Om) @ _skew(Om) + 2.0 * _skew(w) @ _skew(Om)
+    S = b.first_moment(q)
+    S_rho = S - b.mass * b.root
+    F = E @ S_rho + 2.0 * np.cross(Om, b.translation_coupling() @ qd)
+    J_uu = b.C @ b.second_moment_P(q, B) @ b.C.T
+    J_urho = J_uu - np.outer(S, b.root)
+    M = np.einsum("abc,cd,bd->a", _EPS, E, J_urho) + b.gyroscopic_moment(Om, qd, B)
+    E_P = b.C.T @ E @ b.C
+    B_rel = B - np.einsum("ik,j->ijk", b.Sbar, b.rP)
+    f = np.einsum("ij,ijk->k", E_P, B_rel) + b.coriolis(Om, qd)
+    return F, M, f
+
+
+def relative_momentum(b, Om, q, B):
+    """(int Omega x rho dm [hub axes], int u x (Omega x rho) dm [hub axes]): the body's linear and
+    angular momentum of its turn relative to the hub."""
+    S = b.first_moment(q)
+    J_urho = b.C @ b.second_moment_P(q, B) @ b.C.T - np.outer(S, b.root)
+    return np.cross(Om, S - b.mass * b.root), np.trace(J_urho) * Om - J_urho.T @ Om
