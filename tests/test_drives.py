@@ -84,22 +84,28 @@ def test_drive_torque_accelerates_the_wing_on_a_held_hub():
     np.testing.assert_allclose(r["drive_torque"][:, 1], -r["drive_torque"][:, 0], atol=1e-9 * np.abs(ref).max())
 
 
-def _momentum_drift(dt):
+def _momentum_drift(dt, tracking=False):
     panels = [panel(hinge_stiffness=40.0, hinge_damping=0.1), panel(hinge_stiffness=25.0)]
     case = two_wings(panels, attitude={"mode": "free", "angular_velocity": [0.01, 0.02, -0.03]},
                      hub={"mass": 20.0, "inertia": [[5.0, 0.3, 0], [0.3, 6.0, 0], [0, 0, 4.0]]},
                      solver={"dt": dt, "tolerance": 1e-11})
     case = case.override({"wing.1.drive_rate": 0.5 * OMEGA})           # asymmetric: the hub tumbles
+    if tracking:                 # the -y wing's drive a sun-tracking servo, 20 deg off the sun at the start
+        case = case.override({"wing.1.drive": "sun-tracking", "wing.1.kp": 2.0, "wing.1.kd": 1.0,
+                              "wing.1.drive_angle_deg": 20.0, "wing.1.rate_limit": 0.01})
     H = tf.Simulation(case, mechanical_only=True).run(t_end=1.0, progress=False).arrays["angular_momentum"]
     return np.abs(H - H[0]).max() / np.linalg.norm(H[0])
 
 
-def test_momentum_is_conserved_with_drives_and_hinges():
-    """A free, tumbling hub with two hinged wings whose drives spin up at different rates: every drive
-    and hinge moment is internal, so the total angular momentum is constant for the exact solution; the
-    generalised-alpha scheme keeps it to O(dt^2): the fitted order over two halvings lies in [1.7, 2.3]."""
+@pytest.mark.parametrize("tracking", [False, True])
+def test_momentum_is_conserved_with_drives_and_hinges(tracking):
+    """A free, tumbling hub with two hinged wings whose drives spin up at different rates (or one of them
+    a sun-tracking servo 20 deg off the sun, its reference slewing at the rate limit behind the sun's
+    apparent motion in the tumbling hub): every drive and hinge moment is internal, so the total
+    angular momentum is constant for the exact solution; the generalised-alpha scheme keeps it to
+    O(dt^2): the fitted order over two halvings lies in [1.7, 2.3]."""
     dts = [0.01, 0.005, 0.0025]
-    e = [_momentum_drift(dt) for dt in dts]
+    e = [_momentum_drift(dt, tracking) for dt in dts]
     order = np.polyfit(np.log(dts), np.log(e), 1)[0]
     assert 1.7 <= order <= 2.3, (order, e)
 
@@ -114,3 +120,46 @@ def test_the_heating_sees_the_turned_wing():
     err = np.radians(r["cell_pointing_error_deg"][:, 0])
     np.testing.assert_allclose(np.cos(err), np.cos(r["drive_angle"][:, 0]), atol=1e-9)
     assert r["drive_angle"][-1, 0] > 0.3
+
+
+def tracking_case(offset_deg=10.0, kp=2.0, kd=1.5, J=0.5, **sections):
+    """A hub turning at a constant rate about +y (prescribed, spin profile), one stiff wing on +y whose
+    drive tracks the sun: the target turns at the hub's rate backwards, a ramp."""
+    wings = [{"root": [0.0, 0.6, 0.0], "span_axis": [0, 1, 0], "normal_axis": [0, 0, 1], "drive": "sun-tracking",
+              "drive_angle_deg": offset_deg, "kp": kp, "kd": kd, "rate_limit": 1.0, "drive_inertia": J,
+              "panel": [panel(h=0.004)]}]
+    data = {"name": "tracking", "materials": {"nu0": NU0}, "wing": wings, "hub": {"mass": 50.0},
+            "attitude": {"mode": "prescribed", "profile": "inertial", "initial": "sun"},
+            "orbit": {"beta_deg": 0.0, "phase_deg": 0.0},
+            "solver": {"dt": 0.01, "tolerance": 1e-10}, "structure": {"geometric_stiffening": False}}
+    data.update(sections)
+    return Case.from_dict(data)
+
+
+@pytest.mark.parametrize("spin", [0.0, 0.05])
+def test_sun_tracking_drive_follows_the_pd_law(spin):
+    """A hub facing the sun with +z, held or spinning at 0.05 rad/s about the drive axis (+y; spun up in
+    1 ms), the cells starting 10 deg off the sun: the target phi_t is the sun's angle about the axis, a
+    constant or a ramp at -spin, and the servo's error e = phi_t - phi obeys J e'' + kd e' + kp e = 0 (J =
+    drive_inertia + the wing's inertia about the axis, m W^2 / 12; the law feeds the target's rate
+    forward, so a ramp leaves no steady error), e(0) = -10 deg, e'(0) = -spin: the damped oscillator's
+    closed form, to 1e-6 rad held (the law is solved exactly over each step) and to spin x dt = 5e-4 rad
+    spinning: the servo samples its target (angle and rate) at each step's start, and the first step
+    starts before the 1 ms spin-up, so the ramp reaches it one step late (measured 3.3e-4 rad)."""
+    att = ({"mode": "prescribed", "profile": "inertial", "initial": "sun"} if spin == 0.0 else
+           {"mode": "prescribed", "profile": "spin-up", "initial": "sun", "spin_axis": [0.0, 1.0, 0.0],
+            "spin_rate": spin, "spin_time": 1e-3})
+    case = tracking_case(attitude=att)
+    r = tf.Simulation(case, mechanical_only=True).run(t_end=4.0, progress=False).arrays
+    m = NU0["density"] * 1.0 * 0.5 * 0.004
+    J = 0.5 + m * 0.5 ** 2 / 12.0
+    kp, kd = 2.0, 1.5
+    wn, z = math.sqrt(kp / J), kd / (2.0 * math.sqrt(kp * J))
+    wd = wn * math.sqrt(1.0 - z * z)
+    e0, ed0 = -math.radians(10.0), -spin
+    t = r["time"]
+    decay = np.exp(-z * wn * t)
+    e = decay * (e0 * np.cos(wd * t) + (ed0 + z * wn * e0) / wd * np.sin(wd * t))
+    target = -spin * t                            # the sun's angle about +y in hub axes (phi from +z)
+    np.testing.assert_allclose(target - r["drive_angle"][:, 0], e, atol=1e-6 if spin == 0.0 else spin * 0.01)
+    assert np.abs(e).max() > 0.1

@@ -32,7 +32,7 @@ from .solvers.integrator import FirstOrderAlpha
 from .solvers.mechanical import structural_stepper
 from .solvers.structural import SecondOrderAlpha
 from .state import State
-from .structure.drives import drives_of
+from .structure.drives import SunTrackingDrive, drives_of, sun_target
 from .structure.loads import CaseLoads
 from .structure.modal import initial_modal_state
 from .structure.system import Structure
@@ -62,15 +62,17 @@ class Model:
         self.thermal_scheme = FirstOrderAlpha(float(sol.rho_inf))
         self.structural_scheme = SecondOrderAlpha(float(sol.rho_inf))
         self.structure = self.thermal = self.loads = self.shadow = None
-        #: plate -> the moving drive that turns it (structure/drives.py)
-        self.plate_drives = {p: d for lay, d in zip(case.layout(), drives_of(case.layout()))
+        #: one Drive a wing (structure/drives.py; None for a [[plate]]), shared with the structure
+        self.drives = drives_of(case.layout())
+        #: plate -> the moving drive that turns it
+        self.plate_drives = {p: d for lay, d in zip(case.layout(), self.drives)
                              if d is not None and d.moving for p in lay.plates}
         self.heaters, self.warnings = [], []
         with wp.ScopedDevice(self.device):
             self.meshes = [PlateMesh.from_plate(p) for p in case.plates]
             if kind != "thermal-only":
                 check_time_step(case, self.dt)
-                self.structure = Structure(case, self.device, meshes=self.meshes)
+                self.structure = Structure(case, self.device, meshes=self.meshes, drives=self.drives)
                 #: the case's [[load]] entries on the structure (structure/loads.py), None without any
                 self.loads = CaseLoads(self.structure, case.loads) if case.loads else None
             if kind != "mechanical-only":
@@ -93,6 +95,12 @@ class Model:
         self._slopes = None
         if self.thermal is not None:
             self.warnings = self._check_stiffness()
+        if self.structure is None:            # the rigid satellite: sun-tracking drives point ideally
+            for lay, d in zip(case.layout(), self.drives):
+                if isinstance(d, SunTrackingDrive):
+                    d.C_ref = np.asarray(self.meshes[lay.plates[0]].C_BP, dtype=float)
+                    d.ideal = (lambda t, d=d: sun_target(d, d.C_ref, *self.attitude.rigid(t),
+                                                         self.orbit.environment(t).sun))
 
     def _check_stiffness(self):
         msgs = []
@@ -198,7 +206,7 @@ class Model:
                 stepper = structural_stepper(
                     self, f_ext=None if f_T is None else (lambda t, s, f=f_T: f),
                     kg_thermal=None if f_T is None else (lambda t, s, K=Kg_T: K))
-                ms = stepper.initial_state(self.attitude.A0, self.attitude.omega0, q0, qd0)
+                ms = stepper.initial_state(self.attitude.A0, self.attitude.omega0, q0, qd0, dt=self.dt)
             if ms is None:                   # the rigid satellite of a thermal-only run
                 A, w = self.attitude.rigid(0.0)
                 mech, fluxes = {"A": A, "w": w}, self.fluxes(0.0, A)

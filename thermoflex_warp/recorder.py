@@ -155,9 +155,9 @@ class RecordPoint:
     @property
     def drive_angle(self):
         """(wing,) drive angles [rad] (structure/drives.py; 0 for a [[plate]])."""
-        from .structure.drives import drives_of
-        lay = self.model.case.layout()
-        return np.array([0.0 if d is None else d.kinematics(self.t)[0] for d in drives_of(lay)])
+        if self.state.drive is not None:
+            return np.array(self.state.drive[:, 0])
+        return np.array([0.0 if d is None else d.kinematics(self.t)[0] for d in self.model.drives])
 
     @cached_property
     def _momenta(self):

@@ -18,7 +18,7 @@ import numpy as np
 from .io.atomic import atomic_savez
 
 #: the arrays of a State, in file order
-ARRAY_FIELDS = ("T", "V", "R", "Rd", "Rdd", "A", "w", "wd", "q", "qd", "qdd")
+ARRAY_FIELDS = ("T", "V", "R", "Rd", "Rdd", "A", "w", "wd", "q", "qd", "qdd", "drive")
 FORMAT = "thermoflex-state/1"
 
 
@@ -53,6 +53,9 @@ class State:
     qd: np.ndarray | None = None
     #: (n_q,) their accelerations [m/s^2, rad/s^2]
     qdd: np.ndarray | None = None
+    #: (n_wings, 3) the sun-tracking drives' servo state: angle [rad], rate [rad/s], reference [rad]
+    #: (structure/drives.py; None without one)
+    drive: np.ndarray | None = None
 
     def copy(self) -> "State":
         """A deep copy (every array copied)."""

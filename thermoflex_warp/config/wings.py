@@ -24,7 +24,7 @@ from .schema import (
 
 DRIVES = ("fixed", "prescribed", "sun-tracking")
 #: drives the dynamics implements today (the others are refused with a clear message)
-IMPLEMENTED_DRIVES = ("fixed", "prescribed")
+IMPLEMENTED_DRIVES = DRIVES
 #: keys a panel takes from the wing, not from its own table
 WING_GEOMETRY = ("root", "span_axis", "normal_axis")
 
@@ -83,6 +83,9 @@ class WingSection:
             raise CaseError(f"{path}.normal_axis", list(self.normal_axis),
                             f"not perpendicular to span_axis (n . s = {dot:.3g})",
                             "a unit vector with |n . span_axis| <= 1e-6")
+        if self.drive == "sun-tracking" and not self.kp > 0.0:
+            raise CaseError(f"{path}.kp", self.kp, "a sun-tracking drive without a proportional gain",
+                            "> 0 [N m/rad] (with kd [N m s/rad] and drive_inertia [kg m^2])")
         if self.drive not in IMPLEMENTED_DRIVES:
             raise CaseError(f"{path}.drive", self.drive, "not implemented yet in this version (issue 17: the sun-"
                             "tracking drive's servo)", " | ".join(f'"{d}"' for d in IMPLEMENTED_DRIVES))

@@ -69,6 +69,7 @@ class CoupledSolver:
         stepper = self.stepper
         trial, T1_prev, q1_prev, A1_prev, V1 = None, None, None, None, None
         it_total = 0
+        stepper.plan_drives(s, h)             # the heating of the first pass sees the drives' new turn
         for outer in range(1, self.max_outer + 1):
             A_mid, q_mid = self._mid(s, trial, h)
             fluxes = model.fluxes(t_mid, A_mid, q_mid)

@@ -23,7 +23,8 @@ def structural_stepper(model, f_ext=None, kg_thermal=None) -> StructuralStepper:
         model.structure, model.structural_scheme, mode=mode,
         profile=model.attitude.prescribed if mode == "prescribed" else None, torque=torque,
         torque_gains=gains, f_ext=f_ext, kg_thermal=kg_thermal, tol=float(sol.tolerance),
-        max_iter=int(sol.max_iterations), loads=None if model.loads is None else model.loads.at)
+        max_iter=int(sol.max_iterations), loads=None if model.loads is None else model.loads.at,
+        sun=lambda t: model.orbit.environment(t).sun)
 
 
 def mech_state(state: State) -> MechState:

@@ -93,7 +93,7 @@ class _Solver:
 
 
 #: the structural fields of a state, after its time t
-MECH_FIELDS = ("R", "Rd", "Rdd", "A", "w", "wd", "q", "qd", "qdd")
+MECH_FIELDS = ("R", "Rd", "Rdd", "A", "w", "wd", "q", "qd", "qdd", "drive")
 
 
 @dataclass
@@ -110,6 +110,8 @@ class MechState:
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+    #: (n_wings, 3) sun-tracking drives' angle [rad], rate [rad/s], reference [rad]; None without one
+    drive: np.ndarray | None = None
 
     def fields(self) -> dict:
         """The fields after t by name (those of a :class:`~thermoflex_warp.state.State` too)."""
@@ -126,8 +128,11 @@ class StructuralStepper:
     """
 
     def __init__(self, structure, scheme: SecondOrderAlpha, mode="free", profile=None, torque=None,
-                 torque_gains=(0.0, 0.0), f_ext=None, kg_thermal=None, tol=1e-8, max_iter=30, loads=None):
+                 torque_gains=(0.0, 0.0), f_ext=None, kg_thermal=None, tol=1e-8, max_iter=30, loads=None,
+                 sun=None):
         self.st = structure
+        #: t -> the inertial sun direction (the sun-tracking drives' target), None without them
+        self.sun = sun
         self.scheme = scheme
         self.mode = mode
         self.profile = profile
@@ -149,7 +154,9 @@ class StructuralStepper:
         self._lu = None
 
     # ------------------------------------------------------------------ initial state
-    def initial_state(self, A0, w0, q0=None, qd0=None):
+    def initial_state(self, A0, w0, q0=None, qd0=None, dt=None):
+        """The state at t = 0 with consistent accelerations; ``dt`` the run's step, which plans the
+        sun-tracking drives' first step (their acceleration at t = 0 enters the balance)."""
         st = self.st
         q = np.zeros(st.nf) if q0 is None else np.array(q0, float)
         qd = np.zeros(st.nf) if qd0 is None else np.array(qd0, float)
@@ -162,7 +169,10 @@ class StructuralStepper:
             _, S, _, _, Sb = st.state_terms(q)
             R = -A @ S / st.mass                                   # system centre of mass at the origin
             Rd = -A @ (np.cross(w, S) + Sb @ qd) / st.mass         # and at rest
-        s = MechState(0.0, R, Rd, np.zeros(3), A, w, wd, q, qd, np.zeros(st.nf))
+        drive = st.drive_array(0.0, A, w, self.sun(0.0)) if st.servos else None
+        s = MechState(0.0, R, Rd, np.zeros(3), A, w, wd, q, qd, np.zeros(st.nf), drive)
+        if drive is not None and dt is not None:
+            self.plan_drives(s, float(dt))
         a = self._solve_accelerations(s)
         if self.mode != "prescribed":
             s.Rdd, s.wd = a[:3], a[3:6]
@@ -214,6 +224,7 @@ class StructuralStepper:
         tangent fails to converge.  The converged solution is the same either way.
         """
         self._lu_mass = None          # the initial states are done: free M_ff's factor before the tangent's
+        self.plan_drives(s, h)
         for attempt in range(2):
             stale = self._lu is not None and same_step(self._lu_h, h) and attempt == 0
             try:
@@ -227,6 +238,11 @@ class StructuralStepper:
                 self._lu = None
             return out, it
         raise AssertionError("unreachable")
+
+    def plan_drives(self, s, h):
+        """The sun-tracking servos' motion over the step from s (structure/drives.py; idempotent)."""
+        if s.drive is not None:
+            self.st.begin_drive_step(s.t, h, s.drive, s.A, s.w, self.sun(s.t))
 
     def _newton(self, s, h, step_index, reuse):
         sc = self.scheme
@@ -316,12 +332,14 @@ class StructuralStepper:
             mid = MechState(t_f, (1 - af) * R1 + af * s.R, (1 - af) * Rd1 + af * s.Rd, None, Af,
                             (1 - af) * w1 + af * s.w, None, (1 - af) * q1 + af * s.q, (1 - af) * qd1 + af * s.qd, None)
             trial = MechState(t1, R1, Rd1, Rdd1.copy(), A1, w1, wd1.copy(), q1, qd1, qdd1.copy())
+            trial.drive = None if s.drive is None else self.st.drive_array(t1)
         else:
             A1, w1, wd1 = self.profile(t1)
             Af, wf, wdf = self.profile(t_f)
             mid = MechState(t_f, np.zeros(3), np.zeros(3), None, Af, wf, wdf,
                             (1 - af) * q1 + af * s.q, (1 - af) * qd1 + af * s.qd, None)
             trial = MechState(t1, np.zeros(3), np.zeros(3), np.zeros(3), A1, w1, wd1, q1, qd1, qdd1.copy())
+            trial.drive = None if s.drive is None else self.st.drive_array(t1)
         return trial, mid
 
     def _factor(self, mid, Kg, h, nr, rigid):

@@ -51,9 +51,98 @@ class Drive:
         return rotvec_to_matrix((self.kinematics(t)[0] - self.phi0) * self.axis)
 
 
+class SunTrackingDrive(Drive):
+    """A sun-tracking drive: a stiff servo whose angle follows the PD law on a reference phi_r,
+
+        J phi'' = kp (phi_r - phi) + kd (phi_r' - phi'),
+
+    J = drive_inertia + the wing's inertia about the drive axis.  The reference follows the target
+    phi_t, the angle that points the cells' normal at the sun's projection on the plane normal to the
+    axis (for the computed hub attitude at each step's start; phi_t' its rate there), no faster than
+    ``rate_limit``: over each step it is a ramp toward where the target will be at the step's end, its
+    rate clipped to +-rate_limit.  The law is then solved exactly over the step (e = phi_r - phi is
+    the damped oscillator J e'' + kd e' + kp e = 0).  At t = 0 the reference is the target.  The
+    wing's own reaction does not slow the servo (a stiff, geared drive): the torque it takes is the
+    drive_torque output."""
+
+    def __init__(self, section):
+        super().__init__(section)
+        self.kp, self.kd = float(section.kp), float(section.kd)
+        self.rate_limit = float(section.rate_limit)
+        self.drive_inertia = float(section.drive_inertia)
+        self.J = None                       # set by the structure (the wing's axial inertia added)
+        self.segment = None                 # (t_n, h, phi_n, phid_n, phir_n, reference rate)
+        self.C_ref = None
+        #: t -> (phi_t, phi_t'): the ideal pointing of a rigid satellite's wing (thermal-only runs)
+        self.ideal = None
+
+    @property
+    def moving(self) -> bool:
+        return True
+
+    def begin_step(self, t, h, phi, phid, phir, target, target_rate):
+        """Plan the drive's motion over [t, t + h] from its state (phi, phi', phi_r) and the target."""
+        aim = phir + _wrap(target + target_rate * h - phir)
+        rate = float(np.clip((aim - phir) / h, -self.rate_limit, self.rate_limit))
+        self.segment = (float(t), float(h), float(phi), float(phid), float(phir), rate)
+
+    def _pd(self, tau, e0, ed0):
+        from scipy.linalg import expm
+        J = self.J
+        Mx = np.array([[0.0, 1.0], [-self.kp / J, -self.kd / J]])
+        e, ed = expm(Mx * tau) @ np.array([e0, ed0])
+        return e, ed, -(self.kp * e + self.kd * ed) / J                     # e, e', e'' (= -phi'')
+
+    def kinematics(self, t):
+        if self.segment is None:
+            if self.ideal is not None:
+                phi, rate = self.ideal(t)
+                return phi, rate, 0.0
+            return self.phi0, 0.0, 0.0
+        t0, h, phi, phid, phir, rate = self.segment
+        tau = min(max(float(t) - t0, 0.0), h)
+        e, ed, edd = self._pd(tau, phir - phi, rate - phid)
+        return phir + rate * tau - e, rate - ed, -edd
+
+    def reference(self, t):
+        """phi_r(t) [rad] over the planned step."""
+        t0, h, _, _, phir, rate = self.segment
+        return phir + rate * min(max(float(t) - t0, 0.0), h)
+
+
+def _wrap(x):
+    """x [rad] wrapped to (-pi, pi]."""
+    return math.pi - (math.pi - x) % (2.0 * math.pi)
+
+
+def sun_target(drive, C_ref, A, w, sun):
+    """(phi_t, phi_t') [rad, rad/s]: the drive angle that points the wing's reference normal (C_ref's
+    third column, at phi0) at the sun's projection on the plane normal to the drive axis, for the hub
+    attitude A and rate w (hub axes) and the inertial sun direction; phi_t' from the sun's apparent
+    turn -w x s_hub (the sun's own motion, 1 deg a day, left out)."""
+    s = drive.axis
+    sun_h = np.asarray(A).T @ np.asarray(sun, dtype=float)
+    p = sun_h - (sun_h @ s) * s
+    pd = -np.cross(w, sun_h)
+    pd = pd - (pd @ s) * s
+    n = C_ref[:, 2]
+    angle = math.atan2(float(np.cross(n, p) @ s), float(n @ p))
+    pp = float(p @ p)
+    rate = float(np.cross(p, pd) @ s) / pp if pp > 0.0 else 0.0
+    return drive.phi0 + angle, rate
+
+
 def drives_of(layout):
     """One Drive a wing (None for a [[plate]], clamped to the hub)."""
-    return [None if lay.section is None else Drive(lay.section) for lay in layout]
+    out = []
+    for lay in layout:
+        if lay.section is None:
+            out.append(None)
+        elif lay.section.drive == "sun-tracking":
+            out.append(SunTrackingDrive(lay.section))
+        else:
+            out.append(Drive(lay.section))
+    return out
 
 
 # ------------------------------------------------------------------ the turning frame's inertia terms

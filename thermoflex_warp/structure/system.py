@@ -26,7 +26,8 @@ import warp as wp
 from ..fe import linalg
 from ..fe.assembly import PatternStack
 from .bodies import FlexiblePlate, ReducedPlate
-from .drives import drives_of, relative_momentum, relative_terms
+from .drives import SunTrackingDrive, drives_of, relative_momentum, relative_terms, sun_target
+from .drives import _wrap as _wrap_angle
 from .modal import ModalDamping, modal_damping_matrix, reduced_modal_damping
 from ..fe.mesh import PlateMesh
 from ..fe.plate import PlateFE, bfs_value
@@ -157,7 +158,7 @@ class ReducedStiffening:
 class Structure:
     """Hub + plates: mass matrix, forces and momenta of the floating-frame model."""
 
-    def __init__(self, case, device="cpu", stiffening=None, meshes=None):
+    def __init__(self, case, device="cpu", stiffening=None, meshes=None, drives=None):
         self.case = case
         self.device = device
         self.hub_mass = float(case.hub.mass)
@@ -165,8 +166,10 @@ class Structure:
         #: the wings (config.wings.WingLayout): one flexible body each; a [[plate]] is a one-panel wing
         self.layout = case.layout()
         #: one Drive a wing (structure/drives.py; None for a [[plate]]); the moving ones turn their body
-        self.drives = drives_of(self.layout)
+        self.drives = drives_of(self.layout) if drives is None else drives
         self._moving = [k for k, d in enumerate(self.drives) if d is not None and d.moving]
+        #: the wings whose drive is a sun-tracking servo (its state rides in State.drive)
+        self.servos = [k for k, d in enumerate(self.drives) if isinstance(d, SunTrackingDrive)]
         self._relative = {}                #: body -> (Omega, Omega') [rad/s, rad/s^2, hub axes] at _time
         self._time = None
         self.meshes = [PlateMesh.from_plate(pl) if meshes is None else meshes[i] for i, pl in enumerate(case.plates)]
@@ -185,6 +188,12 @@ class Structure:
             self.bodies = [ReducedPlate(b, self.n_modes) for b in full]
             if self.stiff is not None:
                 self.stiff = [ReducedStiffening(s, b) for s, b in zip(self.stiff, self.bodies)]
+        for k in self.servos:                      # the servo's inertia: the rotor's and the wing's about the axis
+            d, b, r = self.drives[k], self.bodies[k], np.asarray(self.layout[k].root, dtype=float)
+            S0 = b.first_moment(np.zeros(b.nf))
+            J = b.C @ b.second_moment_P(np.zeros(b.nf)) @ b.C.T - np.outer(S0, r) - np.outer(r, S0) + b.mass * np.outer(r, r)
+            d.J = d.drive_inertia + float(np.trace(J) - d.axis @ J @ d.axis)
+            d.C_ref = np.asarray(self.meshes[self.layout[k].plates[0]].C_BP, dtype=float)
         sizes = [b.nf for b in self.bodies]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.nf = int(self.offsets[-1])
@@ -248,10 +257,37 @@ class Structure:
             b.set_axes(d.rotation(t) @ b.C_ref)
             self._relative[k] = (rate * d.axis, acc * d.axis)
 
+    def begin_drive_step(self, t, h, drive, A, w, sun):
+        """Plan the sun-tracking drives' motion over [t, t + h] from their state ``drive`` ((n_wings, 3):
+        angle [rad], rate [rad/s], reference [rad]), the hub attitude A and rate w and the sun direction
+        (inertial)."""
+        for k in self.servos:
+            d = self.drives[k]
+            target, rate = sun_target(d, d.C_ref, A, w, sun)
+            d.begin_step(t, h, drive[k, 0], drive[k, 1], drive[k, 2], target, rate)
+        self._time = None                    # the drives' motion changed: turn the bodies afresh
+
     def drive_state(self, t):
         """(drive angles [rad], their rates [rad/s]) of the wings at time t (0 for a [[plate]])."""
         kin = [(0.0, 0.0, 0.0) if d is None else d.kinematics(t) for d in self.drives]
         return np.array([k[0] for k in kin]), np.array([k[1] for k in kin])
+
+    def drive_array(self, t, A=None, w=None, sun=None):
+        """The State's drive field at t: (n_wings, 3) angle [rad], rate [rad/s] and the servo's reference
+        [rad] (structure/drives.py); None without servos.  At the start (A, w, sun given) the drives are
+        at rest at their initial angle and the references at the target."""
+        if not self.servos:
+            return None
+        phi, rate = self.drive_state(t)
+        ref = phi.copy()
+        for k in self.servos:
+            d = self.drives[k]
+            if sun is not None:
+                phi[k], rate[k] = d.phi0, 0.0
+                ref[k] = d.phi0 + _wrap_angle(sun_target(d, d.C_ref, A, w, sun)[0] - d.phi0)
+            else:
+                ref[k] = d.reference(t)
+        return np.column_stack([phi, rate, ref])
 
     @property
     def n_hinges(self) -> int:
