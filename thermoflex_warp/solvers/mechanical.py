@@ -6,24 +6,29 @@ towards ``target``).
 """
 from ..environment.attitude import pd_torque, resolve_attitude
 from ..state import State
+from .reduced_fast import ReducedStepper
 from .structural import MECH_FIELDS, MechState, StructuralStepper
 
 
 def structural_stepper(model, f_ext=None, kg_thermal=None) -> StructuralStepper:
-    """The generalised-alpha stepper of ``model.structure`` for the case's attitude mode."""
+    """The generalised-alpha stepper of ``model.structure`` for the case's attitude mode: the dense
+    step of reduced_fast.py for the reduced model (it runs StructuralStepper's Newton where it does not
+    apply), StructuralStepper for the full one."""
     case = model.case
     att = case.attitude
     mode = att.mode
-    torque, gains = None, (0.0, 0.0)
+    torque, gains, target = None, (0.0, 0.0), None
     if mode == "controlled":
         _, target = resolve_attitude(att.target, model.orbit)
         torque, gains = pd_torque(target, float(att.kp), float(att.kd)), (float(att.kp), float(att.kd))
     sol = case.solver
-    return StructuralStepper(
+    reduced = model.structure.n_modes > 0
+    cls, kw = (ReducedStepper, {"pd_target": target}) if reduced else (StructuralStepper, {})
+    return cls(
         model.structure, model.structural_scheme, mode=mode,
         profile=model.attitude.prescribed if mode == "prescribed" else None, torque=torque,
         torque_gains=gains, f_ext=f_ext, kg_thermal=kg_thermal, tol=float(sol.tolerance),
-        max_iter=int(sol.max_iterations), loads=None if model.loads is None else model.loads.at)
+        max_iter=int(sol.max_iterations), loads=None if model.loads is None else model.loads.at, **kw)
 
 
 def mech_state(state: State) -> MechState:
