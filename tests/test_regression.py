@@ -32,7 +32,14 @@ ADDED = {"root_force", "root_moment", "cell_pointing_error_deg"}        # issue 
 
 
 @pytest.mark.parametrize("name", [*RUNS, *RESUMED])
-def test_results_equal_the_reference(name, tmp_path):
+def test_results_equal_the_reference(name, tmp_path, monkeypatch):
+    base = RESUMED[name][0] if name in RESUMED else name
+    if RUNS[base][1].get("structure.modes", 0):
+        # the reduced model's dense step (solvers/reduced_fast.py) solves the same equations with other
+        # round-off (the linear momentum, zero up to ~5e-10 N s of round-off, moves by 2e-17 N s); these runs
+        # keep StructuralStepper, whose answer the references hold; tests/test_reduced_fast.py compares the
+        # dense step with the same reference at the Newton tolerance
+        monkeypatch.setenv("THERMOFLEX_REDUCED_STEP", "reference")
     with np.load(HERE / "reference" / f"{name}.npz") as z:
         ref = {k: z[k] for k in z.files}
     got = run(name, tmp_path)
