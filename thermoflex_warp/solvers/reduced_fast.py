@@ -17,10 +17,13 @@ moment 2 (tr(G) w - G w) with G = B q', and Kg q = c(a, w', w) . (U q).  The tan
 (6 + n)^2 matrix of StructuralStepper._factor, inverted once per refresh (the same modified-Newton
 policy), so that an iteration's solve is one matrix-vector product.
 
+Tiers (``stepper.tier``): "kernel", the whole Newton step as one Warp launch (reduced_kernel.py,
+kernels/reduced_step.py), where no [[load]] callback acts and a torque is the PD law of
+``pd_target``; "dense", the same iteration in NumPy here; "reference", StructuralStepper's Newton.
 At construction the dense equations are checked against the Structure's own methods (residual and
-tangent at a random state, to 1e-9 relative); where they differ, or the model is not one this path
-knows (the full model, a low-rank modal damping), the stepper runs StructuralStepper's Newton
-instead (``fast`` is False and ``fallback`` says why).
+tangent at a random state, to 1e-9 relative) and one kernel step against the dense one; where they
+differ, or the model is not one this path knows (the full model, a low-rank modal damping), the
+stepper moves down a tier (``fallback`` and ``kernel_fallback`` say why).
 """
 import math
 import os
@@ -37,7 +40,8 @@ from .structural import ROUNDOFF, MechState, StructuralStepper
 SYM = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 #: relative agreement of the dense equations with the Structure's at the construction check
 CHECK_RTOL = 1e-9
-#: environment switch: "reference" runs StructuralStepper's Newton for every model (a debugging aid)
+#: environment switch (a debugging and regression aid): "reference" runs StructuralStepper's Newton,
+#: "dense" the NumPy tier, anything else the fastest tier that applies
 ENV = "THERMOFLEX_REDUCED_STEP"
 
 
