@@ -254,7 +254,8 @@ def test_coupled_wing_runs(coupling):
     ({"wing.0.panel.0.hinge_stiffness": None}, "wing.0.panel.0.hinge_damping"),
     ({"wing.0.panel.1.hinge_stiffness": -1.0}, "wing.0.panel.1.hinge_stiffness"),
     ({"wing.0.panel.1.root_conductance": 5.0}, "wing.0.panel.1.root_conductance"),
-    ({"wing.0.drive": "sun-tracking"}, "wing.0.drive"),
+    ({"wing.0.drive": "sun-tracking"}, "wing.0.kp"),
+    ({"wing.0.drive": "spinning"}, "wing.0.drive"),
     ({"wing.0.panel.0.thickness": 2.0}, "wing.0.panel.0.thickness"),
 ])
 def test_wing_case_errors_name_the_key(change, key):

@@ -68,6 +68,10 @@ class StabilityModel:
         case = load_case(case)
         if attitude not in ATTITUDES:
             raise CaseError("attitude", attitude, f"one of {', '.join(ATTITUDES)}")
+        for w, wing in enumerate(case.wings):
+            if wing.drive != "fixed" and (wing.drive == "sun-tracking" or wing.drive_rate != 0.0):
+                raise CaseError(f"wing.{w}.drive", wing.drive, "a moving drive has no steady state to linearise about",
+                                '"fixed" (docs/wings.md, "Drives")')
         self.case = case
         self.attitude = attitude
         att = case.attitude

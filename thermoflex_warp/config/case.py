@@ -416,6 +416,7 @@ def check_time_step(case: Case, dt: float | None = None) -> None:
         raise CaseError(
             "solver.dt", dt, "over a twentieth of the first clamped-mode period",
             f"<= {limit:.4g} [s]",
-            detail=(f"over a twentieth of the first clamped-mode period of {case.plate_key(i)} "
+            detail=(f"over a twentieth of the first clamped-mode period of "
+                    f"{f'plate {i}' if case.plate_key(i).startswith('plate') else case.plate_key(i) + ' (its wing as one latched cantilever)'} "
                     f"(f1 ~ {f1:.4g} Hz, period {1.0 / f1:.4g} s), allowed: <= {limit:.4g} [s] "
                     "(use solver.thermal_dt for thermal-only runs)"))
