@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 import thermoflex_warp as tf
 from thermoflex_warp import warp_setup
 from thermoflex_warp.cli import build_parser, main
+from thermoflex_warp.config.wings import PANEL_KEYS, JointSection, WingSection
 from thermoflex_warp.config.budget import (
     MAX_RECORDS, MAX_STEPS, check_budget, check_end_time, default_t_end, estimate,
 )
@@ -28,7 +29,15 @@ EVERY_KEY = (["name", "description"]
              + [f"{s}.{k}" for s, cls in SECTIONS.items() for k in cls.__dataclass_fields__]
              + [f"plate.0.{k}" for k in PlateSection.__dataclass_fields__]
              + [f"load.0.{k}" for k in LoadSection.__dataclass_fields__]
-             + [f"materials.aluminium.{k}" for k in MaterialSection.__dataclass_fields__])
+             + [f"materials.aluminium.{k}" for k in MaterialSection.__dataclass_fields__]
+             + [f"wing.0.{k}" for k in WingSection.__dataclass_fields__ if k not in ("panels", "joints")]
+             + [f"wing.0.panel.0.{k}" for k in (*PANEL_KEYS, *JointSection.__dataclass_fields__)])
+#: the keys of a [[wing]] are drawn on the bundled case that has wings
+WING_CASE = "two-wing-satellite"
+
+
+def _base_of(key):
+    return WING_CASE if key.startswith("wing.") else BUNDLED
 EXTREME_NUMBERS = [math.nan, math.inf, -math.inf, 1e300, -1e300, 1e-300, -1e-300, 0, 0.0, -0.0,
                    10 ** 30, -10 ** 30, 2 ** 63, 10 ** 400, 1.3407807929942597e+154, 5e-324]
 LONG = "x" * 10_000
@@ -43,7 +52,7 @@ EXTREME_TEXT = ["nan", "inf", "-inf", "+inf", "1e300", "-1e300", "1e-300", "0", 
 # guard's keys; a key of the same table (thickness < min(length, width), normal_axis perpendicular
 # to span_axis, the required keys of a new [materials.NAME]) is accepted too.
 CROSS_KEYS = {"plate.0.thickness", "plate.0.normal_axis", "solver.dt", "plate.0.mesh", "solver.t_end",
-              "output.every"}
+              "output.every", "wing.0.panel.1.width", "wing.0.panel.1.mesh"}
 
 
 def _named_key(err):
@@ -69,7 +78,7 @@ def test_every_key_with_extreme_text_is_valid_or_exit_2_naming_it(capsys, key, t
     inf, 1e300, 1e-300, huge integers, 10k-character strings, invalid TOML): exit 0, or exit 2 with
     a message naming the key (or the cross-checked key it moved out of range); never a traceback,
     exit 1 or 3.  Derandomized in CI (tests/conftest.py)."""
-    rc = main(["check", "--set", f"{key}={text}"])
+    rc = main(["check", *([WING_CASE] if key.startswith("wing.") else []), "--set", f"{key}={text}"])
     err = capsys.readouterr().err
     assert rc in (0, 2), err
     if rc == 2:
@@ -313,7 +322,7 @@ def test_no_driver_line_from_a_cpu_run(tmp_path):
 
 
 def test_top_level_keys_are_all_covered():
-    """The property tests above draw from every section of the case (SECTIONS, plate, load, materials)."""
+    """The property tests above draw from every section of the case (SECTIONS, plate, wing, load, materials)."""
     sections = {k.split(".")[0] for k in EVERY_KEY}
     assert sections == set(TOP_LEVEL_KEYS)
 
