@@ -163,3 +163,26 @@ def test_sun_tracking_drive_follows_the_pd_law(spin):
     target = -spin * t                            # the sun's angle about +y in hub axes (phi from +z)
     np.testing.assert_allclose(target - r["drive_angle"][:, 0], e, atol=1e-6 if spin == 0.0 else spin * 0.01)
     assert np.abs(e).max() > 0.1
+
+
+def test_saved_state_with_a_servo_resumes_exactly(tmp_path):
+    """The servo's state (angle, rate, reference) is part of the State: a coupled run of the bundled
+    two-wing satellite (shortened, coarse) saved after 3 steps, loaded into a new Simulation and stepped
+    on equals the uninterrupted run to 1e-12 relative (round-off), and its drive field moved."""
+    case = tf.load_case("two-wing-satellite").override(
+        {**{f"wing.{w}.panel.{k}.mesh": [2, 2] for w in range(2) for k in range(3)},
+         "environment.earth_view_samples": 4})
+    a = tf.Simulation(case)
+    for _ in range(3):
+        a.step()
+    path = a.state.save(tmp_path / "state.npz")
+    a.state = a.state
+    for _ in range(3):
+        a.step()
+    b = tf.Simulation(case)
+    b.state = tf.State.load(path)
+    for _ in range(3):
+        b.step()
+    assert a.state.drive.shape == (2, 3)
+    assert b.state.equals(a.state, rtol=1e-12)
+    assert not np.allclose(a.state.drive, tf.State.load(path).drive, rtol=0, atol=1e-12)
