@@ -186,3 +186,29 @@ def test_saved_state_with_a_servo_resumes_exactly(tmp_path):
     assert a.state.drive.shape == (2, 3)
     assert b.state.equals(a.state, rtol=1e-12)
     assert not np.allclose(a.state.drive, tf.State.load(path).drive, rtol=0, atol=1e-12)
+
+
+def test_prescribed_angle_profile():
+    """A prescribed drive's angle table (drive_times, drive_angles_deg): the drive angle passes through
+    the table's angles (a clamped cubic spline: at rest at both ends) and holds the last one after the
+    table; on a held hub the drive's angular impulse is the wing's angular momentum about its span,
+    int_0^t tau dt = I_w phi'(t) (the spline's phi'' steps at t = 0 and rings the wing's 38 Hz torsion,
+    whose impulse is bounded by its amplitude I_w phi''(0) / omega: 1 % of I_w max phi' here; 3 %)."""
+    case = two_wings([panel(h=0.008)], attitude={"mode": "prescribed", "profile": "inertial"},
+                     solver={"dt": 0.002, "tolerance": 1e-10})
+    table = {"drive_rate": 0.0, "drive_times": [0.0, 1.0, 2.0], "drive_angles_deg": [5.0, 12.0, 20.0]}
+    case = case.override({**{f"wing.0.{k}": v for k, v in table.items()},
+                          **{f"wing.1.{k}": v for k, v in table.items()}})
+    r = tf.Simulation(case, mechanical_only=True).run(t_end=2.5, progress=False).arrays
+    t = r["time"]
+    for tk, ak in zip(table["drive_times"], table["drive_angles_deg"]):
+        k = int(np.argmin(np.abs(t - tk)))
+        assert abs(t[k] - tk) < 1e-9
+        assert r["drive_angle"][k, 0] == pytest.approx(math.radians(ak), abs=1e-12)
+    assert r["drive_angle"][-1, 0] == pytest.approx(math.radians(20.0), abs=1e-12)
+    d = Drive(case.wings[0])
+    Iw = NU0["density"] * 1.0 * 0.5 * 0.008 * 0.5 ** 2 / 12.0
+    tau = r["drive_torque"][:, 0]
+    impulse = np.concatenate([[0.0], np.cumsum(0.5 * (tau[1:] + tau[:-1]) * np.diff(t))])
+    ref = np.array([Iw * d.kinematics(x)[1] for x in t])
+    np.testing.assert_allclose(impulse, ref, atol=0.03 * np.abs(ref).max())

@@ -29,6 +29,29 @@ IMPLEMENTED_DRIVES = DRIVES
 WING_GEOMETRY = ("root", "span_axis", "normal_axis")
 
 
+def _times_check(v, key):
+    allowed = "a list of 2..1000 increasing times [s] from 0"
+    if not isinstance(v, (list, tuple)) or not 2 <= len(v) <= 1000:
+        raise CaseError(key, v, "expected a list of 2..1000 times", allowed)
+    out = tuple(within(0.0, 1e9, "s")(x, key) for x in v)
+    if out[0] != 0.0 or any(b <= a for a, b in zip(out, out[1:])):
+        raise CaseError(key, v, "not increasing from 0", allowed)
+    return out
+
+
+_times_check.allowed = "a list of 2..1000 increasing times [s] from 0"
+
+
+def _angles_check(v, key):
+    allowed = "a list of angles in [-1e6, 1e6] [deg], one a time"
+    if not isinstance(v, (list, tuple)) or not 2 <= len(v) <= 1000:
+        raise CaseError(key, v, "expected a list of 2..1000 angles", allowed)
+    return tuple(within(-1e6, 1e6, "deg")(x, key) for x in v)
+
+
+_angles_check.allowed = "a list of angles in [-1e6, 1e6] [deg], one a time"
+
+
 def _optional(check):
     def wrapped(v, key):
         return None if v is None else check(v, key)
@@ -63,13 +86,18 @@ class WingSection:
     span_axis: tuple = _f((1.0, 0.0, 0.0), unit_vector())
     normal_axis: tuple = _f((0.0, 0.0, 1.0), unit_vector())
     drive: str = _f("fixed", choice(*DRIVES))
-    #: [deg] the drive angle of a fixed drive (the panels' normal turned about the span axis)
+    #: [deg] the drive angle at t = 0 (a fixed drive's always; the panels' normal turned about the span
+    #: axis; with drive_angles_deg, its first angle instead)
     drive_angle_deg: float = _f(0.0, within(-360.0, 360.0, "deg"))
     yoke_length: float = _f(0.0, within(0.0, 1000.0, "m"))
     #: [rad/s] the prescribed drive's rate, reached from rest over ``drive_spin_up``
     drive_rate: float = _f(0.0, within(-10.0, 10.0, "rad/s"))
     #: [s] the prescribed drive's smooth start: the rate rises as (1 - cos(pi t / T)) / 2 (0: at once)
     drive_spin_up: float = _f(0.0, within(0.0, 1e7, "s"))
+    #: [s] a prescribed drive's angle profile instead of a rate: times (increasing, from 0) ...
+    drive_times: tuple | None = _f(None, _optional(_times_check))
+    #: [deg] ... and the drive angles there (a C2 cubic spline through them, at rest at both ends)
+    drive_angles_deg: tuple | None = _f(None, _optional(_angles_check))
     kp: float = _f(0.0, within(0.0, 1e9, "N m/rad"))
     kd: float = _f(0.0, within(0.0, 1e9, "N m s/rad"))
     rate_limit: float = _f(0.01, within(1e-9, 10.0, "rad/s", open_lo=True))
@@ -83,6 +111,18 @@ class WingSection:
             raise CaseError(f"{path}.normal_axis", list(self.normal_axis),
                             f"not perpendicular to span_axis (n . s = {dot:.3g})",
                             "a unit vector with |n . span_axis| <= 1e-6")
+        if (self.drive_times is None) != (self.drive_angles_deg is None):
+            key = "drive_angles_deg" if self.drive_angles_deg is None else "drive_times"
+            raise CaseError(f"{path}.{key}", None, "missing: an angle profile needs both drive_times and drive_angles_deg",
+                            "as many angles [deg] as times [s]")
+        if self.drive_times is not None:
+            if len(self.drive_times) != len(self.drive_angles_deg):
+                raise CaseError(f"{path}.drive_angles_deg", list(self.drive_angles_deg),
+                                f"{len(self.drive_angles_deg)} angles for {len(self.drive_times)} times",
+                                "one angle [deg] a time")
+            if self.drive != "prescribed" or self.drive_rate != 0.0:
+                raise CaseError(f"{path}.drive_times", list(self.drive_times), "an angle profile needs "
+                                'drive = "prescribed" and no drive_rate', 'drive = "prescribed", drive_rate = 0')
         if self.drive == "sun-tracking" and not self.kp > 0.0:
             raise CaseError(f"{path}.kp", self.kp, "a sun-tracking drive without a proportional gain",
                             "> 0 [N m/rad] (with kd [N m s/rad] and drive_inertia [kg m^2])")
@@ -96,7 +136,7 @@ class WingSection:
         angle about the span axis (right hand)."""
         s = self.span_axis
         n = self.normal_axis
-        a = math.radians(self.drive_angle_deg)
+        a = math.radians(self.drive_angle_deg if self.drive_angles_deg is None else self.drive_angles_deg[0])
         sxn = (s[1] * n[2] - s[2] * n[1], s[2] * n[0] - s[0] * n[2], s[0] * n[1] - s[1] * n[0])
         n_rot = tuple(math.cos(a) * n[i] + math.sin(a) * sxn[i] for i in range(3))
         return s, n_rot

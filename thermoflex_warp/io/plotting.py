@@ -12,7 +12,7 @@ def _shade_eclipse(ax, t, illum):
 
 
 def summary_figure(results, path):
-    """Tip deflection and root bending moment (if any), tip temperatures and difference, absorbed fluxes by source, the
+    """Tip deflection, root bending moment, hinge moments and drive torques (if any), tip temperatures and difference, absorbed fluxes by source, the
     sunlit share of each cell face (self-shadowing on) and attitude error against time, with the
     shadow shaded."""
     import matplotlib
@@ -31,6 +31,8 @@ def summary_figure(results, path):
         panels.append("root")
     if "hinge_moment" in a:
         panels.append("hinge")
+    if "drive_torque" in a:
+        panels.append("drive")
     if "tip_temperature_mean" in a:
         panels += ["temperature", "difference", "flux"]
     if "panel_illuminated_fraction" in a:
@@ -43,12 +45,12 @@ def summary_figure(results, path):
     for ax, kind in zip(axes, panels):
         _shade_eclipse(ax, ts, illum)
         n = n_plates
-        if kind == "root":
+        if kind in ("root", "drive"):
             n = a["root_moment"].shape[1]
         elif kind == "hinge":
             n = a["hinge_moment"].shape[1]
         for p in range(n):
-            lab = (f"{'wing' if kind == 'root' else 'hinge' if kind == 'hinge' else 'plate'} {p}"
+            lab = (f"{'wing' if kind in ('root', 'drive') else 'hinge' if kind == 'hinge' else 'plate'} {p}"
                    if n > 1 else None)
             if kind == "deflection":
                 ax.plot(ts, a["tip_deflection"][:, p] * 1e3, label=lab)
@@ -58,6 +60,9 @@ def summary_figure(results, path):
                 # bending and the flutter load the root with
                 ax.plot(ts, a["root_moment"][:, p, 1], label=lab)
                 ax.set_ylabel("root bending\nmoment M_y [N m]")
+            elif kind == "drive":
+                ax.plot(ts, a["drive_torque"][:, p], label=lab)
+                ax.set_ylabel("drive torque\n[N m]")
             elif kind == "hinge":
                 ax.plot(ts, a["hinge_moment"][:, p], label=lab)
                 ax.set_ylabel("hinge moment\n[N m]")

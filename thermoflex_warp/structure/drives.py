@@ -26,14 +26,29 @@ class Drive:
         self.phi0 = math.radians(section.drive_angle_deg)
         self.rate = float(section.drive_rate) if self.kind == "prescribed" else 0.0
         self.spin_up = float(section.drive_spin_up)
+        self.profile = None
+        times = getattr(section, "drive_times", None)
+        if self.kind == "prescribed" and times is not None:
+            from scipy.interpolate import CubicSpline
+            #: phi(t): the C2 spline through the table, at rest at both ends (held after the last time)
+            self.profile = CubicSpline(np.asarray(times, dtype=float), np.radians(section.drive_angles_deg),
+                                       bc_type="clamped")
+            self.t_last = float(times[-1])
+            self.phi0 = math.radians(section.drive_angles_deg[0])
 
     @property
     def moving(self) -> bool:
-        return self.rate != 0.0
+        return self.rate != 0.0 or self.profile is not None
 
     def kinematics(self, t):
         """(phi, phi', phi'') at time t [s]."""
         t = float(t)
+        if self.profile is not None:       # the angle table (phi0 = its first angle)
+            tc = min(max(t, 0.0), self.t_last)
+            phi = float(self.profile(tc))
+            if t != tc:
+                return phi, 0.0, 0.0
+            return phi, float(self.profile(tc, 1)), float(self.profile(tc, 2))
         T, w = self.spin_up, self.rate
         if w == 0.0:
             return self.phi0, 0.0, 0.0
