@@ -113,13 +113,17 @@ def test_momentum_is_conserved_with_drives_and_hinges(tracking):
 def test_the_heating_sees_the_turned_wing():
     """A held hub facing the sun with +z, a wing on +y whose cells start facing +z and turn about y at
     0.2 rad/s: the cell pointing error is the drive angle (cos error = cos phi), to round-off of the
-    orbit's sun direction."""
+    orbit's sun direction, and the heating kernel's absorbed sunlight follows cos phi."""
     case = two_wings(attitude={"mode": "prescribed", "profile": "inertial", "initial": "sun"},
                      orbit={"beta_deg": 0.0, "phase_deg": 0.0}, solver={"dt": 0.01, "t_end": 3.0})
     r = tf.Simulation(case).run(progress=False).arrays
     err = np.radians(r["cell_pointing_error_deg"][:, 0])
     np.testing.assert_allclose(np.cos(err), np.cos(r["drive_angle"][:, 0]), atol=1e-9)
     assert r["drive_angle"][-1, 0] > 0.3
+    # the heating kernel's own view: the top face's absorbed sunlight at the tip is a S cos(phi) (the wing
+    # stays flat to ~1e-6 rad: the deformed normal's share is below 1e-5 of it)
+    a, S = case.plates[0].top_absorptivity, case.environment.solar_flux
+    np.testing.assert_allclose(r["tip_flux_solar"][:, 0, 0], a * S * np.cos(r["drive_angle"][:, 0]), rtol=1e-5)
 
 
 def tracking_case(offset_deg=10.0, kp=2.0, kd=1.5, J=0.5, **sections):
@@ -212,3 +216,78 @@ def test_prescribed_angle_profile():
     impulse = np.concatenate([[0.0], np.cumsum(0.5 * (tau[1:] + tau[:-1]) * np.diff(t))])
     ref = np.array([Iw * d.kinematics(x)[1] for x in t])
     np.testing.assert_allclose(impulse, ref, atol=0.03 * np.abs(ref).max())
+
+
+
+def test_sun_tracking_slews_at_the_rate_limit():
+    """The hub spinning at 0.05 rad/s about the drive axis, the servo limited to 0.02 rad/s: the
+    reference slews at the limit behind the sun, and the drive, once its PD transient has died out
+    (e^(-zeta wn t) after the reference settles on the limit: measured 3e-4 rad/s off at 6 s, 4e-6 at
+    9 s), turns at -0.02 rad/s at 10 s: within 2e-4 rad/s."""
+    att = {"mode": "prescribed", "profile": "spin-up", "initial": "sun", "spin_axis": [0.0, 1.0, 0.0],
+           "spin_rate": 0.05, "spin_time": 1e-3}
+    case = tracking_case(attitude=att).override({"wing.0.rate_limit": 0.02})
+    r = tf.Simulation(case, mechanical_only=True).run(t_end=10.0, progress=False).arrays
+    rate = np.diff(r["drive_angle"][-2:, 0]) / np.diff(r["time"][-2:])
+    assert rate[0] == pytest.approx(-0.02, abs=2e-4)
+
+
+def test_sun_tracking_points_bottom_cells():
+    """Cells on the bottom face (cell_face = "bottom"): the servo points the panels' -z at the sun (the
+    target is pi away from the top face's): after 10 s the drive angle is +-pi to 1e-3 rad; the rigid
+    satellite's ideal pointing (thermal-only) has the cells' pointing error 0."""
+    case = tracking_case().override({"wing.0.panel.0.cell_face": "bottom", "solver.thermal_dt": 1.0})
+    r = tf.Simulation(case, mechanical_only=True).run(t_end=10.0, progress=False).arrays
+    assert abs(abs(r["drive_angle"][-1, 0]) - math.pi) < 1e-3          # the top face turned away: phi = +-pi
+    rt = tf.Simulation(case, thermal_only=True).run(t_end=3.0, progress=False).arrays
+    assert np.abs(rt["cell_pointing_error_deg"][:, 0]).max() < 1e-6
+
+
+def _composite_profile(hub, drive, s):
+    """The hub-then-drive attitude as one prescribed profile: A = A_h R_s(psi), w = R^T w_h + psi' s,
+    w' = R^T w_h' + (R^T w_h) x (psi' s) + psi'' s (rotations about the fixed axis s commute)."""
+    from thermoflex_warp.rotations import rotvec_to_matrix
+
+    def profile(t):
+        A_h, w_h, wd_h = hub(t)
+        psi, rate, acc = drive.kinematics(t)
+        R = rotvec_to_matrix((psi - drive.phi0) * s)
+        w = R.T @ w_h + rate * s
+        wd = R.T @ wd_h + np.cross(R.T @ w_h, rate * s) + acc * s
+        return A_h @ R, w, wd
+    return profile
+
+
+def test_turning_wing_equals_a_wing_on_a_turning_hub():
+    """The drive's relative-rotation terms, all of them (rigid, elastic, the turning frame's stiffening):
+    a hinged wing turned by its drive (smooth spin-up to 0.3 rad/s about +y) on a hub tumbling at
+    0.2 rad/s about an oblique axis, both prescribed, is the same motion as the same wing held by a fixed
+    drive on a hub whose prescribed attitude is the composition A_h(t) R_s(psi(t)) (root on the drive axis
+    through the hub's centre).  The elastic coordinates agree to 1e-9 of their size after 100 steps
+    (Newton tolerance 1e-12), the root loads and the joints' moments in wing axes (from the step-end
+    accelerations, whose Newton corrections differ between the two runs' round-off) to 1e-7."""
+    from thermoflex_warp.rotations import rotvec_to_matrix
+    from thermoflex_warp.solvers.structural import SecondOrderAlpha, StructuralStepper
+    from thermoflex_warp.structure.system import Structure
+    panels = [panel(hinge_stiffness=40.0), panel()]
+    wing = {"root": [0.0, 0.6, 0.0], "span_axis": [0, 1, 0], "normal_axis": [0, 0, 1], "panel": panels}
+    data = {"name": "ab", "materials": {"nu0": NU0}, "hub": {"mass": 50.0}, "solver": {"dt": 0.005}}
+    turning = Case.from_dict({**data, "wing": [dict(wing, drive="prescribed", drive_rate=0.3, drive_spin_up=0.2)]})
+    fixed = Case.from_dict({**data, "wing": [wing]})
+    a_axis = np.array([0.6, 0.0, 0.8])
+    hub = lambda t: (rotvec_to_matrix(0.2 * t * a_axis), 0.2 * a_axis, np.zeros(3))
+    st_b, st_a = Structure(turning), Structure(fixed)
+    d = st_b.drives[0]
+    runs = []
+    for st, prof in ((st_b, hub), (st_a, _composite_profile(hub, d, d.axis))):
+        stp = StructuralStepper(st, SecondOrderAlpha(0.6), "prescribed", profile=prof, tol=1e-12)
+        s = stp.initial_state(None, None)
+        for k in range(100):
+            s, _ = stp.step(s, 0.005, k)
+        st.set_time(s.t)
+        runs.append((s, st.joint_loads(s.A, s.Rdd, s.w, s.wd, s.q, s.qd, s.qdd, balance=True)))
+    (sb, lb), (sa, la) = runs
+    assert np.abs(sb.q).max() > 1e-6
+    np.testing.assert_allclose(sb.q, sa.q, rtol=0, atol=1e-9 * np.abs(sa.q).max())
+    for x, y in zip(lb, la):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-7 * np.abs(y).max())

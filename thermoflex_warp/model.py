@@ -99,6 +99,7 @@ class Model:
             for lay, d in zip(case.layout(), self.drives):
                 if isinstance(d, SunTrackingDrive):
                     d.C_ref = np.asarray(self.meshes[lay.plates[0]].C_BP, dtype=float)
+                    d.cell_sign = 1.0 if case.plates[lay.plates[0]].cell_face == "top" else -1.0
                     d.ideal = (lambda t, d=d: sun_target(d, d.C_ref, *self.attitude.rigid(t),
                                                          self.orbit.environment(t).sun))
 
@@ -219,6 +220,14 @@ class Model:
             V = self.thermal_scheme.initial_rate(self.thermal.C, F0)
             return State(t=0.0, step=0, T=T, V=V, **mech)
 
+    def sync_drives(self, state: State):
+        """Plan the sun-tracking drives' next step from ``state`` (a loaded or assigned one), so that what
+        is computed before that step sees the drives where the state has them."""
+        st = self.structure
+        if st is not None and st.servos and state.drive is not None:
+            st.begin_drive_step(state.t, self.dt, np.asarray(state.drive), state.A, state.w,
+                                self.orbit.environment(state.t).sun)
+
     def check_state(self, state: State):
         """Raise a ValueError naming the first field of ``state`` that does not fit this model."""
         n_T = self.thermal.n_dofs if self.thermal is not None else None
@@ -230,6 +239,11 @@ class Model:
             if v is None or np.shape(v) != (n,):
                 raise ValueError(f"state.{name}: shape {None if v is None else np.shape(v)}, this {self.kind} model "
                                  f"needs ({n},)")
+        if self.structure is not None and self.structure.servos:
+            n_w = len(self.structure.bodies)
+            if state.drive is None or np.shape(state.drive) != (n_w, 3):
+                raise ValueError(f"state.drive: shape {None if state.drive is None else np.shape(state.drive)}, this "
+                                 f"model's sun-tracking drives need ({n_w}, 3) (angle, rate, reference)")
         if self.structure is not None:
             for name, shape in (("R", (3,)), ("Rd", (3,)), ("Rdd", (3,)), ("A", (3, 3)), ("w", (3,)), ("wd", (3,))):
                 v = getattr(state, name)

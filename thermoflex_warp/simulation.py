@@ -125,6 +125,7 @@ class Simulation:
         resumed there."""
         self.model.check_state(state)
         self.solver.reset_caches()
+        self.model.sync_drives(state)
         self._state = state
 
     @property

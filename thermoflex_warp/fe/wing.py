@@ -46,6 +46,9 @@ class WingFE:
     """The operators of a wing of ``panels`` (PlateFE, inboard first: panel 0 with support "clamped"
     or "hinged", the others "none") and their inboard ``joints`` (config.wings.JointSection)."""
 
+    #: a wing's operators (FlexiblePlate.is_wing), not a plate's
+    is_wing = True
+
     def __init__(self, panels, joints, root):
         self.panels = list(panels)
         self.joints = list(joints)

@@ -165,9 +165,14 @@ class FlexiblePlate:
     def n_panels(self) -> int:
         return len(self.fe.panels)
 
+    @property
+    def is_wing(self) -> bool:
+        """The body is a WingFE's (hinged panels, or one hinged panel), not a plate clamped to the hub."""
+        return bool(getattr(self.fe, "is_wing", False))
+
     def panel_fields(self, q):
         """Per panel: its full nodal dof array (n_nodes, 6) of the elastic coordinates q."""
-        if self.n_panels == 1:
+        if not self.is_wing:
             return [self.nodal(q)]
         return [U.reshape(-1, 6) for U in self.fe.panel_values(self.expand(q))]
 
@@ -213,7 +218,7 @@ class ReducedPlate(FlexiblePlate):
         self.mass, self.s0, self.J00 = full.mass, full.s0, full.J00
         if full.D_joint is not None:
             self.D_joint = sp.csr_matrix(Phi.T @ (full.D_joint @ Phi))
-        if full.n_panels == 1:
+        if not full.is_wing:
             self._device_basis()
 
     def set_axes(self, C):
@@ -221,7 +226,7 @@ class ReducedPlate(FlexiblePlate):
         self.full.set_axes(C)
 
     def panel_states(self, q, qd, qdd):
-        if self.n_panels == 1:
+        if not self.is_wing:
             return [(self, q, qd, qdd)]
         return self.full.panel_states(self.expand(q), self.expand(qd), self.expand(qdd))
 

@@ -88,6 +88,8 @@ class SunTrackingDrive(Drive):
         self.J = None                       # set by the structure (the wing's axial inertia added)
         self.segment = None                 # (t_n, h, phi_n, phid_n, phir_n, reference rate)
         self.C_ref = None
+        #: +1: the cells are on the panels' top face (+z), -1: on the bottom (the inboard panel's cell_face)
+        self.cell_sign = 1.0
         #: t -> (phi_t, phi_t'): the ideal pointing of a rigid satellite's wing (thermal-only runs)
         self.ideal = None
 
@@ -102,10 +104,26 @@ class SunTrackingDrive(Drive):
         self.segment = (float(t), float(h), float(phi), float(phid), float(phir), rate)
 
     def _pd(self, tau, e0, ed0):
-        from scipy.linalg import expm
+        """(e, e', e'') at tau of J e'' + kd e' + kp e = 0 from (e0, e0'): exp(M tau) of M = [[0, 1],
+        [-a, -b]] (a = kp / J, b = kd / J) in closed form, exp(M tau) = e^(sigma tau) (c I + s (M - sigma I))
+        with sigma = -b / 2 and (M - sigma I)^2 = D I, D = b^2 / 4 - a (c, s: cosh and sinh / sqrt(D),
+        cos and sin / sqrt(-D), or 1 and tau)."""
         J = self.J
-        Mx = np.array([[0.0, 1.0], [-self.kp / J, -self.kd / J]])
-        e, ed = expm(Mx * tau) @ np.array([e0, ed0])
+        a, b = self.kp / J, self.kd / J
+        sigma, D = -0.5 * b, 0.25 * b * b - a
+        x = abs(D) * tau * tau
+        if x < 1e-8:                                           # the series, to O(D^2 tau^5)
+            c, sn = 1.0 + 0.5 * D * tau * tau, tau * (1.0 + D * tau * tau / 6.0)
+        elif D > 0.0:
+            r = math.sqrt(D)
+            c, sn = math.cosh(r * tau), math.sinh(r * tau) / r
+        else:
+            r = math.sqrt(-D)
+            c, sn = math.cos(r * tau), math.sin(r * tau) / r
+        g = math.exp(sigma * tau)
+        # M - sigma I = [[-sigma, 1], [-a, -b - sigma]]
+        e = g * (c * e0 + sn * (-sigma * e0 + ed0))
+        ed = g * (c * ed0 + sn * (-a * e0 + (-b - sigma) * ed0))
         return e, ed, -(self.kp * e + self.kd * ed) / J                     # e, e', e'' (= -phi'')
 
     def kinematics(self, t):
@@ -115,14 +133,14 @@ class SunTrackingDrive(Drive):
                 return phi, rate, 0.0
             return self.phi0, 0.0, 0.0
         t0, h, phi, phid, phir, rate = self.segment
-        tau = min(max(float(t) - t0, 0.0), h)
+        tau = max(float(t) - t0, 0.0)           # past the step: the same law, carried on (consistent)
         e, ed, edd = self._pd(tau, phir - phi, rate - phid)
         return phir + rate * tau - e, rate - ed, -edd
 
     def reference(self, t):
         """phi_r(t) [rad] over the planned step."""
         t0, h, _, _, phir, rate = self.segment
-        return phir + rate * min(max(float(t) - t0, 0.0), h)
+        return phir + rate * max(float(t) - t0, 0.0)
 
 
 def _wrap(x):
@@ -131,8 +149,8 @@ def _wrap(x):
 
 
 def sun_target(drive, C_ref, A, w, sun):
-    """(phi_t, phi_t') [rad, rad/s]: the drive angle that points the wing's reference normal (C_ref's
-    third column, at phi0) at the sun's projection on the plane normal to the drive axis, for the hub
+    """(phi_t, phi_t') [rad, rad/s]: the drive angle that points the wing's reference cell normal (C_ref's
+    third column, at phi0, negated for cells on the bottom face) at the sun's projection on the plane normal to the drive axis, for the hub
     attitude A and rate w (hub axes) and the inertial sun direction; phi_t' from the sun's apparent
     turn -w x s_hub (the sun's own motion, 1 deg a day, left out)."""
     s = drive.axis
@@ -140,7 +158,7 @@ def sun_target(drive, C_ref, A, w, sun):
     p = sun_h - (sun_h @ s) * s
     pd = -np.cross(w, sun_h)
     pd = pd - (pd @ s) * s
-    n = C_ref[:, 2]
+    n = getattr(drive, "cell_sign", 1.0) * C_ref[:, 2]
     angle = math.atan2(float(np.cross(n, p) @ s), float(n @ p))
     pp = float(p @ p)
     rate = float(np.cross(p, pd) @ s) / pp if pp > 0.0 else 0.0

@@ -123,7 +123,7 @@ class ReducedStiffening:
         self.full, self.body = full, body
         self.coefficients = full.coefficients
         self._prestress = None
-        if body.n_panels > 1:            # a wing: the unit Kg projected (the mode products are per plate)
+        if body.is_wing:                 # a wing: the unit Kg projected (the mode products are per plate)
             P = body.Phi
             self.pairs = None
             self.unit = PatternStack([sp.csr_matrix(P.T @ (full.unit.combine(np.eye(12)[k]) @ P)) for k in range(12)])
@@ -194,6 +194,7 @@ class Structure:
             J = b.C @ b.second_moment_P(np.zeros(b.nf)) @ b.C.T - np.outer(S0, r) - np.outer(r, S0) + b.mass * np.outer(r, r)
             d.J = d.drive_inertia + float(np.trace(J) - d.axis @ J @ d.axis)
             d.C_ref = np.asarray(self.meshes[self.layout[k].plates[0]].C_BP, dtype=float)
+            d.cell_sign = 1.0 if case.plates[self.layout[k].plates[0]].cell_face == "top" else -1.0
         sizes = [b.nf for b in self.bodies]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.nf = int(self.offsets[-1])
@@ -435,7 +436,7 @@ class Structure:
         loads, kgs = [], []
         reduced = self.n_modes > 0
         for i, (b, lay) in enumerate(zip(self.bodies, self.layout)):
-            if b.n_panels > 1:                      # a wing: its panels' loads scattered on the host
+            if b.is_wing:                           # a wing: its panels' loads scattered on the host
                 Ts = [T_plates[p] for p in lay.plates]
                 if isinstance(Ts[0], wp.array):
                     Ts = [T.numpy() for T in Ts]
@@ -478,12 +479,16 @@ class Structure:
         F, M, _ = self.joint_loads(A, Rdd, w, wd, q, qd, qdd, external)
         return F, M
 
-    def joint_loads(self, A, Rdd, w, wd, q, qd, qdd, external=None):
+    def joint_loads(self, A, Rdd, w, wd, q, qd, qdd, external=None, balance=False):
         """(root forces, root moments, hinge moments): :meth:`root_loads` and, for each joint of the
         [[wing]]s (one at each panel's inboard edge, wing by wing, inboard first), the moment [N m]
         about the hinge line (the wing's y axis) that the inboard side applies to the panels outboard of
-        it, from their momentum balance about the hinge-line midpoint (panel k's root): for a line
-        hinge the spring's k_h d + c_h d' (d the rotation jump w_x^out - w_x^in, fe/wing.py)."""
+        it.  A line hinge's is its law, (k_h r . U + c_h r . U') / W = k_h d + c_h d' (d the mean rotation
+        jump w_x,out - w_x,in, fe/wing.py); a latched joint's comes from the outboard panels' momentum
+        balance about the hinge-line midpoint (panel k's root), as the root loads do (it carries the
+        integrator's acceleration error, O(h) at a step's end).  ``balance``: the momentum balance for
+        every joint (the check of the model: at consistent accelerations it equals the hinge law,
+        tests/test_wings.py)."""
         a_hub = np.asarray(A).T @ np.asarray(Rdd)
         forces, moments, hinges = [], [], []
         for k, (b, lay, qb, qdb, qddb) in enumerate(zip(self.bodies, self.layout, self.split(q), self.split(qd),
@@ -509,9 +514,19 @@ class Structure:
             forces.append(b.C.T @ Fw)
             moments.append(b.C.T @ (Mw - np.cross(b.root, Fw)))
             if lay.section is not None:
+                fe = b.fe
+                U = Ud = None
                 for k in range(len(parts)):
-                    Fk, Mk = sum(x[0] for x in parts[k:]), sum(x[1] for x in parts[k:])
-                    hinges.append(float((b.C.T @ (Mk - np.cross(parts[k][2], Fk)))[1]))
+                    joint = lay.joints[k]
+                    if balance or joint.latched or not fe.is_wing:
+                        Fk, Mk = sum(x[0] for x in parts[k:]), sum(x[1] for x in parts[k:])
+                        hinges.append(float((b.C.T @ (Mk - np.cross(parts[k][2], Fk)))[1]))
+                        continue
+                    if U is None:
+                        U, Ud = b.expand(qb), b.expand(qdb)
+                    r = fe.hinge_rows[k]
+                    hinges.append(float((joint.hinge_stiffness * (r @ U) + (joint.hinge_damping or 0.0) * (r @ Ud))
+                                        / fe.width))
         return np.array(forces), np.array(moments), np.array(hinges)
 
     def tip_deflections(self, q):
@@ -523,7 +538,7 @@ class Structure:
         expanded on the device for the reduced basis of a plate, copied from the host otherwise."""
         host = None
         for b, lay, qp in zip(self.bodies, self.layout, self.split(q)):
-            if self.n_modes > 0 and b.n_panels == 1:
+            if self.n_modes > 0 and not b.is_wing:
                 b.slopes_device(qp, outs[lay.plates[0]])
                 continue
             for p, U in zip(lay.plates, b.panel_fields(qp)):
