@@ -31,6 +31,7 @@ from .fe.thermal import PlateThermal, ThermalSystem
 from .solvers.integrator import FirstOrderAlpha
 from .solvers.mechanical import structural_stepper
 from .solvers.structural import SecondOrderAlpha
+from .solvers.structural_krylov import select as select_krylov
 from .state import State
 from .structure.drives import SunTrackingDrive, drives_of, sun_target
 from .structure.loads import CaseLoads
@@ -195,7 +196,9 @@ class Model:
                 if self.thermal is not None:
                     f_T, Kg_T = self.thermal_loads(T)
                     K = st.K_ff if Kg_T is None else (st.K_ff + Kg_T)
-                    q0 = linalg.solve_split(K, f_T, st.bending_membrane_groups())   # K, Kg: bending and membrane apart
+                    krylov, _ = select_krylov(st)                                  # [solver] linear_solver
+                    q0 = (krylov.spd(K).solve(f_T) if krylov is not None      # K, Kg: bending and membrane apart
+                          else linalg.solve_split(K, f_T, st.bending_membrane_groups()))
                 if q_offset is not None:
                     q0 = (np.zeros(st.nf) if q0 is None else q0) + np.asarray(q_offset, dtype=float)
                 qd0 = None

@@ -192,13 +192,10 @@ def constrained(A: sp.spmatrix, fixed: np.ndarray) -> sp.csr_matrix:
 
 def block_diagonal_inverse(A: sp.spmatrix) -> np.ndarray:
     """(n_nodes, 6, 6): the inverses of the 6 x 6 nodal diagonal blocks of A."""
-    B = sp.bsr_matrix(A, blocksize=(6, 6))
-    n = B.shape[0] // 6
-    D = np.zeros((n, 6, 6))
-    for i in range(n):
-        lo, hi = B.indptr[i], B.indptr[i + 1]
-        k = lo + np.flatnonzero(B.indices[lo:hi] == i)[0]
-        D[i] = B.data[k]
+    C = sp.coo_matrix(A)
+    keep = C.row // 6 == C.col // 6
+    D = np.zeros((A.shape[0] // 6, 6, 6))
+    np.add.at(D, (C.row[keep] // 6, C.row[keep] % 6, C.col[keep] % 6), C.data[keep])
     return np.linalg.inv(D)
 
 
@@ -223,11 +220,11 @@ class Level:
     lambda_max of D^-1 A, the prolongation P to it from the next coarser grid (set by the
     hierarchy) and work vectors."""
 
-    def __init__(self, mesh, A: wps.BsrMatrix, fixed: np.ndarray, device, block=True):
+    def __init__(self, mesh, A: wps.BsrMatrix, fixed: np.ndarray, device, block=True, host=None):
         self.mesh, self.A, self.device = mesh, A, device
         self.fixed = fixed                                  # (n_nodes, 6) bool
         self.n = mesh.n_nodes
-        Ah = to_scipy(A)
+        Ah = to_scipy(A) if host is None else sp.csr_matrix(host)
         self.host = Ah
         if block:
             Dinv = block_diagonal_inverse(Ah)
@@ -259,18 +256,32 @@ class Multigrid:
     def __init__(self, K, mesh, root_inplane="determinate", device="cpu", smoother="chebyshev", steps=2,
                  ratio=10.0, omega=1.0, coarsest_nodes=50, cycle="V", block=True, odd="stop"):
         self.device, self.smoother, self.steps = device, smoother, steps
-        self.ratio, self.omega = ratio, omega
+        self.ratio, self.omega, self.block = ratio, omega, block
         self.gamma = 2 if cycle == "W" else 1
         self.meshes = meshes = mesh_ladder(mesh, coarsest_nodes, odd)
-        fixed = fixed_mask(mesh, root_inplane)
-        A = to_bsr(constrained(K, fixed.ravel()), device)
-        self.levels = [Level(mesh, A, fixed, device, block)]
-        for coarse in meshes[1:]:
+        #: per grid its (n_nodes, 6) fixed mask; per coarse grid the prolongation P to the next finer
+        #: grid and R = P^T (device BSR), kept while the operators are rebuilt (:meth:`set_operator`)
+        self.fixed = [fixed_mask(m, root_inplane) for m in meshes]
+        self.P, self.R = [], []
+        for k, coarse in enumerate(meshes[1:]):
+            keep_f = sp.diags((~self.fixed[k].ravel()).astype(float))
+            keep_c = sp.diags((~self.fixed[k + 1].ravel()).astype(float))
+            P = to_bsr(keep_f @ prolongation(coarse, meshes[k]) @ keep_c, device)
+            self.P.append(P)
+            self.R.append(wps.bsr_transposed(P))
+        self.levels = []
+        if K is not None:
+            self.set_operator(to_bsr(constrained(K, self.fixed[0].ravel()), device))
+
+    def set_operator(self, A: wps.BsrMatrix, host: sp.spmatrix = None):
+        """(Re)build the levels for the fine constrained operator ``A`` (device BSR; ``host`` its
+        host CSR if at hand): the Galerkin coarse operators with the kept prolongations, the
+        block-Jacobi inverses, lambda_max and the coarsest inverse."""
+        device, block = self.device, self.block
+        self.levels = [Level(self.meshes[0], A, self.fixed[0], device, block, host=host)]
+        for k, coarse in enumerate(self.meshes[1:]):
             fine = self.levels[-1]
-            cfix = fixed_mask(coarse, root_inplane)
-            keep_f, keep_c = sp.diags((~fine.fixed.ravel()).astype(float)), sp.diags((~cfix.ravel()).astype(float))
-            P = to_bsr(keep_f @ prolongation(coarse, fine.mesh) @ keep_c, device)
-            R = wps.bsr_transposed(P)
+            P, R, cfix = self.P[k], self.R[k], self.fixed[k + 1]
             Ac = wps.bsr_mm(R, wps.bsr_mm(fine.A, P))                    # Galerkin product on the device
             ident = np.zeros((coarse.n_nodes, 6, 6))
             ident[:, np.arange(6), np.arange(6)] = cfix
@@ -290,6 +301,7 @@ class Multigrid:
                                               prune_numerical_zeros=False)
         else:
             self.Cinv = linalg.factorize(last.host.tocsc())
+        return self
 
     def solve(self, f: np.ndarray, rtol=1e-8, maxiter=1000):
         """K_ff u = f[free] by MG-PCG from u = 0, for a host full-dof load f (its fixed entries
@@ -418,3 +430,64 @@ def pcg(A: wps.BsrMatrix, b, x, M, rtol=1e-8, maxiter=10000):
         km.xpby(z, p, rz_new / rz)
         rz = rz_new
     return maxiter, res
+
+
+def _dot(a, b) -> float:
+    return float(wp.utils.array_inner(a, b))
+
+
+def gmres(A: wps.BsrMatrix, b, x, M, rtol=1e-10, restart=30, maxiter=1000):
+    """Right-preconditioned GMRES(restart) on A x = b (vec6d arrays, x the start, overwritten) for a
+    nonsymmetric A, with ``M.apply(r, z)`` (any fixed preconditioner; the preconditioned directions
+    are kept, as in flexible GMRES, so the update needs no further cycle).  Modified Gram-Schmidt
+    Arnoldi on the device, Givens rotations of the small Hessenberg matrix on the host.  Stops when
+    the recursive residual |g_k| <= rtol ||b||_2 (as :func:`pcg`; a restart starts from the true
+    residual).  Returns (iterations, true relative residual)."""
+    bnorm = np.sqrt(_dot(b, b))
+    if bnorm == 0.0:
+        x.zero_()
+        return 0, 0.0
+    m = int(restart)
+    V = [wp.zeros_like(b) for _ in range(m + 1)]
+    Z = [wp.zeros_like(b) for _ in range(m)]
+    r = wp.zeros_like(b)
+    its = 0
+    while True:
+        wp.copy(r, b)
+        wps.bsr_mv(A, x, r, alpha=-1.0, beta=1.0)
+        beta = np.sqrt(_dot(r, r))
+        if beta <= rtol * bnorm or its >= maxiter:
+            return its, beta / bnorm
+        km.lincomb(r, r, V[0], 1.0 / beta, 0.0)
+        H = np.zeros((m + 1, m))
+        cs, sn = np.zeros(m), np.zeros(m)
+        g = np.zeros(m + 1)
+        g[0] = beta
+        k = 0
+        for j in range(m):
+            M.apply(V[j], Z[j])
+            w = V[j + 1]
+            wps.bsr_mv(A, Z[j], w, alpha=1.0, beta=0.0)
+            for i in range(j + 1):
+                H[i, j] = _dot(w, V[i])
+                km.axpy(V[i], w, -H[i, j])
+            hn = np.sqrt(_dot(w, w))
+            H[j + 1, j] = hn
+            if hn > 0.0:
+                km.lincomb(w, w, w, 1.0 / hn, 0.0)
+            for i in range(j):                                  # the previous rotations on column j
+                H[i, j], H[i + 1, j] = cs[i] * H[i, j] + sn[i] * H[i + 1, j], -sn[i] * H[i, j] + cs[i] * H[i + 1, j]
+            den = np.hypot(H[j, j], H[j + 1, j])
+            cs[j], sn[j] = H[j, j] / den, H[j + 1, j] / den
+            H[j, j], H[j + 1, j] = den, 0.0
+            g[j], g[j + 1] = cs[j] * g[j], -sn[j] * g[j]
+            k, its = j + 1, its + 1
+            if abs(g[j + 1]) <= rtol * bnorm or its >= maxiter or hn == 0.0:
+                break
+        y = np.linalg.solve(np.triu(H[:k, :k]), g[:k]) if k else np.zeros(0)
+        for i in range(k):
+            km.axpy(Z[i], x, y[i])
+        if k and (abs(g[k]) <= rtol * bnorm or its >= maxiter):    # converged (recursively): the true residual
+            wp.copy(r, b)
+            wps.bsr_mv(A, x, r, alpha=-1.0, beta=1.0)
+            return its, np.sqrt(_dot(r, r)) / bnorm

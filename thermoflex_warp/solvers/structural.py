@@ -25,6 +25,7 @@ from ..fe import linalg
 from ..rotations import matrix_to_rotvec, rotvec_to_matrix, skew
 from ..timing import timed
 from .integrator import same_step
+from .structural_krylov import select as select_krylov
 
 #: round-off floor of a position correction, relative to the reach L of the plate points [-]
 #: (positions of size L carry ~1e-16 L each; the test must not ask for less than a few dozen of them)
@@ -148,6 +149,9 @@ class StructuralStepper:
         self._lu = None
         self._lu_h = None
         self._lu_mass = None          # factor of the constant M_ff for the initial accelerations (freed by step)
+        #: [solver] linear_solver = "krylov": the multigrid-Krylov backend (structural_krylov.py), else None;
+        #: krylov_reason says why it falls back to the direct solves where krylov was asked for
+        self.krylov, self.krylov_reason = select_krylov(structure)
 
     def reset_caches(self):
         """Drop the kept tangent factor (the next step factorises afresh, as a new stepper would)."""
@@ -184,7 +188,8 @@ class StructuralStepper:
         the 6-row rigid border eliminated (BorderedMass.solve)."""
         M, Q = self._mass_and_forces(s, s.t, s.Rdd, s.wd)[:2]
         if self._lu_mass is None:
-            self._lu_mass = linalg.factorize_split(self.st.M_ff, self.st.bending_membrane_groups())
+            self._lu_mass = (self.krylov.spd(self.st.M_ff) if self.krylov is not None
+                             else linalg.factorize_split(self.st.M_ff, self.st.bending_membrane_groups()))
         if isinstance(M, BorderedMass):
             return M.solve(Q, self._lu_mass)
         return self._lu_mass.solve(np.asarray(Q, dtype=float))
@@ -351,7 +356,7 @@ class StructuralStepper:
             Kt = Kt + Kg
         Ct = st.D_ff + st.coriolis_matrix(mid.w)
         Jff = ((1.0 - am) * st.M_ff + (1.0 - af) * (g * h * Ct + b * h * h * Kt)).tocsc()
-        lu_ff = linalg.factorize(Jff)
+        lu_ff = self.krylov.tangent(Jff) if self.krylov is not None else linalg.factorize(Jff)
         if st.modal is not None:      # the rank-k modal damping by Woodbury (structure/modal.py says why)
             lu_ff = _Solver(st.modal.woodbury(lu_ff.solve, (1.0 - af) * g * h))
         if not nr:

@@ -1,0 +1,189 @@
+"""Multigrid-preconditioned Krylov solves of the full structure on the Warp device (issue 18 item 2):
+``[solver] linear_solver = "krylov"`` (docs/multigrid.md, "Wired into the simulation").
+
+The structure's three kinds of solve, all with matrices of the plates' free dofs:
+
+- the initial equilibrium ``(K + Kg_T) q0 = f_T`` (Model.initial_state) and the consistent initial
+  accelerations with ``M_ff`` (StructuralStepper._solve_accelerations): SPD, so PCG with a V-cycle on
+  the matrix itself;
+- the step's tangent ``J_ff = (1 - am) M + (1 - af)(g h (D + G(w)) + b h^2 (K + K_cf(w) + Kg))``: its
+  symmetric part ``J_s = (J + J^T) / 2`` is positive definite and its skew part is the Coriolis
+  ``(1 - af) g h G(w)``; right-preconditioned GMRES(30) on ``J_ff`` with the V-cycle on ``J_s``
+  (PCG with the V-cycle on ``J_ff`` where ``J_ff`` is symmetric, e.g. at w = 0).
+
+Each matrix is block-diagonal over the plates (no term couples two plates' elastic dofs), so each
+plate is solved on its own with its own hierarchy (fe/multigrid.Multigrid: the grid ladder and the
+prolongations, built once per Structure; the Galerkin coarse operators, block inverses and
+lambda_max rebuilt for each matrix).  A plate's free-dof block goes into its full nodal 6 x 6 BSR
+layout by the identity trick (fe/multigrid.py).  The matrices and the Krylov vectors live on the
+device across the Newton iterations and steps (as long as the stepper keeps its tangent); per solve
+the right-hand side goes to the device and the solution back (the Newton's update, convergence test
+and the 6-row rigid border stay on the host, StructuralStepper._factor).
+
+Falls back to the direct solves (with the reason in :func:`select`'s second value, also kept as
+``StructuralStepper.krylov_reason``) for the reduced model, for a hinged wing (several panels sharing
+dofs at the hinges), for a plate whose mesh has no coarser grid (the ladder stops at
+``COARSEST_NODES`` nodes or at an odd element count), and for a support the hierarchy's rule does
+not describe.  The solves stop at a relative residual ``rtol = min(1e-10, 1e-2 tol)`` (tol the
+Newton's), so the Newton converges to the same tolerance as with SuperLU.
+"""
+import copy
+import weakref
+
+import numpy as np
+import scipy.sparse as sp
+import warp as wp
+
+from ..fe import multigrid as mg
+
+#: the coarsest grid of a structural hierarchy: halve while a grid has more nodes (8x4 -> 4x2)
+COARSEST_NODES = 20
+#: relative residual of the one-off SPD solves (initial equilibrium and accelerations): the initial
+#: accelerations are M^-1 of the equilibrium's residual, so that residual is taken to round-off
+STATIC_RTOL = 1e-13
+#: GMRES restart length, and the iteration cap of one solve
+RESTART = 30
+MAXITER = 600
+
+_BACKENDS = weakref.WeakKeyDictionary()          # Structure -> (KrylovStructure or None, reason)
+
+
+def ineligible(structure) -> str | None:
+    """Why the multigrid-Krylov backend does not apply to ``structure``, or None where it does."""
+    if structure.n_modes > 0:
+        return "the reduced model (structure.modes > 0) has dense modal matrices: direct solves"
+    for i, b in enumerate(structure.bodies):
+        if getattr(b, "n_panels", 1) > 1 or not hasattr(b.fe, "mesh"):
+            return f"body {i} is a hinged wing (panels sharing hinge dofs): not in this increment, direct solves"
+        fe = b.fe
+        ladder = mg.mesh_ladder(fe.mesh, COARSEST_NODES)
+        if len(ladder) < 2:
+            return (f"body {i}: the {fe.mesh.nx} x {fe.mesh.ny} mesh has no coarser grid (the ladder halves even "
+                    f"counts down to {COARSEST_NODES} nodes): direct solves")
+        if not np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free):
+            return f"body {i}: its supports are not the multigrid's root rule: direct solves"
+    return None
+
+
+def select(structure):
+    """(the structure's KrylovStructure, None) where ``[solver] linear_solver = "krylov"`` and the
+    backend applies; (None, reason) where krylov was asked for and does not apply; (None, None) for
+    "direct".  One backend per Structure (its hierarchies are built once)."""
+    if structure.case.solver.linear_solver != "krylov":
+        return None, None
+    if structure not in _BACKENDS:
+        reason = ineligible(structure)
+        _BACKENDS[structure] = (None, reason) if reason else (KrylovStructure(structure), None)
+    return _BACKENDS[structure]
+
+
+class PlateBlock:
+    """One plate's place in the free-dof vector ([lo, hi)), its free dofs among its full ones and its
+    multigrid hierarchy (grids and prolongations; operators set per matrix)."""
+
+    def __init__(self, fe, lo, hi, device):
+        self.lo, self.hi, self.device = int(lo), int(hi), device
+        self.free = np.asarray(fe.free)
+        self.n_nodes = fe.mesh.n_nodes
+        self.fixed = np.flatnonzero(mg.fixed_mask(fe.mesh, fe.root_inplane).ravel())
+        self.hierarchy = mg.Multigrid(None, fe.mesh, fe.root_inplane, device, coarsest_nodes=COARSEST_NODES)
+
+    def embed(self, A: sp.spmatrix) -> sp.csr_matrix:
+        """The plate's free-dof block ``A`` in the full 6 x 6 nodal layout: 1 on the fixed diagonal."""
+        C = sp.coo_matrix(A)
+        n = 6 * self.n_nodes
+        rows = np.concatenate([self.free[C.row], self.fixed])
+        cols = np.concatenate([self.free[C.col], self.fixed])
+        vals = np.concatenate([C.data, np.ones(self.fixed.size)])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+
+    def to_device(self, b):
+        full = np.zeros(6 * self.n_nodes)
+        full[self.free] = b
+        return wp.array(full.reshape(-1, 6), dtype=mg.vec6d, device=self.device)
+
+    def from_device(self, x):
+        return x.numpy().ravel()[self.free]
+
+
+class KrylovStructure:
+    """The multigrid-Krylov backend of one Structure on its device: ``spd(A)`` and ``tangent(J)`` give
+    objects with SuperLU's ``.solve(b)`` (one vector or columns).  ``log``: (kind, plate, iterations,
+    relative residual) of every solve since the last :meth:`reset_log`."""
+
+    def __init__(self, structure):
+        self.device = structure.device
+        self.rtol = min(1e-10, 1e-2 * float(structure.case.solver.tolerance))
+        offs = structure.offsets
+        with wp.ScopedDevice(self.device):
+            self.plates = [PlateBlock(b.fe, offs[i], offs[i + 1], self.device) for i, b in enumerate(structure.bodies)]
+        self.nf = int(offs[-1])
+        self.log = []
+        self.setups = 0
+
+    @property
+    def levels(self) -> int:
+        return max(len(p.hierarchy.meshes) for p in self.plates)
+
+    def reset_log(self):
+        self.log = []
+
+    def spd(self, A, rtol=STATIC_RTOL) -> "KrylovSolve":
+        """PCG with the V-cycle on A (symmetric positive definite), e.g. M_ff, K_ff + Kg (one-off
+        solves: to ``rtol``)."""
+        return KrylovSolve(self, A, "cg", rtol)
+
+    def tangent(self, J) -> "KrylovSolve":
+        """The step's tangent: GMRES with the V-cycle on its symmetric part, or PCG where J is symmetric."""
+        J = sp.csr_matrix(J)
+        skew = abs(J - J.T)
+        symmetric = skew.nnz == 0 or skew.max() <= 1e-14 * abs(J).max()
+        return KrylovSolve(self, J, "cg" if symmetric else "gmres", self.rtol)
+
+    def blocks(self, A):
+        """The plates' diagonal blocks of A; raises if A couples two plates."""
+        A = sp.csr_matrix(A)
+        if A.shape != (self.nf, self.nf):
+            raise ValueError(f"structural matrix {A.shape}, the free dofs are {self.nf}")
+        out = [A[p.lo:p.hi, p.lo:p.hi] for p in self.plates]
+        if len(out) > 1 and sum(abs(B).sum() for B in out) < abs(A).sum() * (1.0 - 1e-15):
+            raise ValueError("the structural matrix couples two plates: not block-diagonal")
+        return out
+
+
+class KrylovSolve:
+    """One matrix's device operators and preconditioners (one per plate), with ``solve(b)``."""
+
+    def __init__(self, backend: KrylovStructure, A, method, rtol):
+        self.backend, self.method, self.rtol = backend, method, float(rtol)
+        self.ops = []
+        with wp.ScopedDevice(backend.device):
+            for p, B in zip(backend.plates, backend.blocks(A)):
+                full = p.embed(B)
+                Ad = mg.to_bsr(full, backend.device)
+                if method == "cg":
+                    S, Sd = full, Ad
+                else:
+                    S = (0.5 * (full + full.T)).tocsr()
+                    Sd = mg.to_bsr(S, backend.device)
+                prec = copy.copy(p.hierarchy).set_operator(Sd, host=S)
+                self.ops.append((p, Ad, prec))
+        backend.setups += 1
+
+    def solve(self, b):
+        b = np.asarray(b, dtype=float)
+        if b.ndim == 2:
+            return np.column_stack([self.solve(np.ascontiguousarray(c)) for c in b.T])
+        be = self.backend
+        x = np.zeros_like(b)
+        with wp.ScopedDevice(be.device):
+            for k, (p, Ad, prec) in enumerate(self.ops):
+                bd = p.to_device(b[p.lo:p.hi])
+                xd = wp.zeros_like(bd)
+                if self.method == "cg":
+                    its, res = mg.pcg(Ad, bd, xd, prec, self.rtol, MAXITER)
+                else:
+                    its, res = mg.gmres(Ad, bd, xd, prec, self.rtol, RESTART, MAXITER)
+                be.log.append((self.method, k, its, res))
+                x[p.lo:p.hi] = p.from_device(xd)
+        return x
