@@ -8,7 +8,9 @@ capacity and plane-stress membrane), checked equal and timed in the same process
 kernel's time and achieved bandwidth (the bytes it must move) beside the device's copy
 bandwidth; a coupled step (full model, and the reduced structure with 20 modes) split into
 heating, assembly, solve and the rest, with its setup time; thermal-only steps with the direct
-and the Krylov solve side by side; the exponent of step cost against dofs (least squares);
+and the Krylov solve side by side; the full model's coupled step with the structure's
+multigrid-preconditioned Krylov solves (``--parts multigrid``: grids, mean iterations per
+structural solve, seconds in those solves); the exponent of step cost against dofs (least squares);
 peak host and GPU memory.
 """
 import json
@@ -164,6 +166,31 @@ def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
     return out
 
 
+def _multigrid_timing(nx, ny, device, steps):
+    """The full model's coupled step with the structure's multigrid-Krylov solves (``linear_solver =
+    "krylov"``, solvers/structural_krylov.py), after a warm-up step: the grids of the hierarchy, the
+    mean preconditioned iterations per structural solve of the timed steps (PCG / GMRES), the
+    solves per step, and the seconds per step in those solves, in operator setups and in the whole
+    step."""
+    from .simulation import Simulation
+    sim = Simulation(_case(nx, ny, 0, "krylov"), device=device)
+    sim.state
+    stepper = sim.solver.stepper
+    kr = stepper.krylov
+    if kr is None:
+        return {"mg_levels": None, "mg_fallback": stepper.krylov_reason}
+    sim.step()
+    kr.reset_log()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim.step()
+    total = (time.perf_counter() - t0) / steps
+    its = [k[2] for k in kr.log]
+    return {"mg_levels": kr.levels, "mg_iterations": float(np.mean(its)) if its else 0.0,
+            "mg_max_iterations": max(its, default=0), "mg_solves": len(its) / steps,
+            "mg_solve_s": kr.solve_s / steps, "mg_setup_s": kr.setup_s / steps, "mg_step_s": total}
+
+
 def _stage(text):
     """One line on stderr per finished stage of a long row, so that a run killed at a time limit
     still says how far it got (the JSON rows are written per mesh)."""
@@ -233,7 +260,7 @@ def _thermal_step_timing(nx, ny, device, steps, linear_solver):
     return (time.perf_counter() - t0) / steps
 
 
-PARTS = ("assembly", "skfem", "flux", "thermal", "full", "reduced")
+PARTS = ("assembly", "skfem", "flux", "thermal", "full", "reduced", "multigrid")
 
 
 def fit_exponent(rows, key, lo=1e4, hi=1.1e6):
@@ -305,6 +332,8 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
             if "reduced" in parts and row["dofs"] <= step_limit:
                 st = _step_timing(nx, ny, device, modes, steps, solver, profile)
                 row.update({f"{k}_reduced": v for k, v in st.items()})
+            if "multigrid" in parts and row["dofs"] <= full_limit:
+                row.update(_multigrid_timing(nx, ny, device, steps))
             row["peak_mem_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
             row["peak_gpu_mem_mb"] = (wp.get_mempool_used_mem_high(device) / 2 ** 20
                                       if cuda and wp.is_mempool_enabled(device) else None)
@@ -322,7 +351,8 @@ def print_table(rows, stream=None):
     cols = [("mesh", "{:>9}"), ("nodes", "{:>8}"), ("dofs", "{:>8}"), ("assemble_s", "{:>10.4f}"),
             ("assemble_skfem_s", "{:>10.4f}"), ("flux_s", "{:>9.2e}"), ("flux_gbps", "{:>7.1f}"),
             ("step_s", "{:>8.4f}"), ("solve_s", "{:>8.4f}"), ("step_s_reduced", "{:>8.4f}"),
-            ("thermal_step_direct_s", "{:>8.4f}"), ("thermal_step_krylov_s", "{:>8.4f}"), ("peak_mem_mb", "{:>8.0f}")]
+            ("thermal_step_direct_s", "{:>8.4f}"), ("thermal_step_krylov_s", "{:>8.4f}"), ("mg_levels", "{:>3d}"),
+            ("mg_iterations", "{:>6.1f}"), ("mg_solve_s", "{:>8.4f}"), ("peak_mem_mb", "{:>8.0f}")]
     cells = [[("-" if r.get(c) is None else f.format(r[c]).strip()) for c, f in cols] for r in rows]
     width = [max([len(c)] + [len(row[i]) for row in cells]) for i, (c, _) in enumerate(cols)]
     print(" ".join(f"{c:>{w}}" for (c, _), w in zip(cols, width)), file=out)

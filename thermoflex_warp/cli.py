@@ -90,7 +90,7 @@ def build_parser():
     bn.add_argument("--modes", type=int, default=20, help="modes per plate of the reduced step (default 20)")
     bn.add_argument("--steps", type=int, default=5, help="timed coupled steps per row (default 5)")
     bn.add_argument("--parts", default=None,
-                    help="comma list of assembly,skfem,flux,thermal,full,reduced (default: all)")
+                    help="comma list of assembly,skfem,flux,thermal,full,reduced,multigrid (default: all)")
     bn.add_argument("--output", "-o", default=None, metavar="FILE",
                     help="also write the rows as JSON to FILE after each mesh (kept if the run is killed)")
     bn.add_argument("--full-limit", type=float, default=None, metavar="DOFS",

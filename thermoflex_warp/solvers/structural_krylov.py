@@ -28,6 +28,7 @@ not describe.  The solves stop at a relative residual ``rtol = min(1e-10, 1e-2 t
 Newton's), so the Newton converges to the same tolerance as with SuperLU.
 """
 import copy
+import time
 import weakref
 
 import numpy as np
@@ -119,7 +120,8 @@ class KrylovStructure:
             self.plates = [PlateBlock(b.fe, offs[i], offs[i + 1], self.device) for i, b in enumerate(structure.bodies)]
         self.nf = int(offs[-1])
         self.log = []
-        self.setups = 0
+        #: operator setups (one per spd / tangent call), and the wall seconds in setups and in solves
+        self.setups, self.setup_s, self.solve_s = 0, 0.0, 0.0
 
     @property
     def levels(self) -> int:
@@ -127,6 +129,7 @@ class KrylovStructure:
 
     def reset_log(self):
         self.log = []
+        self.setup_s = self.solve_s = 0.0
 
     def spd(self, A, rtol=STATIC_RTOL) -> "KrylovSolve":
         """PCG with the V-cycle on A (symmetric positive definite), e.g. M_ff, K_ff + Kg (one-off
@@ -157,6 +160,7 @@ class KrylovSolve:
     def __init__(self, backend: KrylovStructure, A, method, rtol):
         self.backend, self.method, self.rtol = backend, method, float(rtol)
         self.ops = []
+        t0 = time.perf_counter()
         with wp.ScopedDevice(backend.device):
             for p, B in zip(backend.plates, backend.blocks(A)):
                 full = p.embed(B)
@@ -168,7 +172,9 @@ class KrylovSolve:
                     Sd = mg.to_bsr(S, backend.device)
                 prec = copy.copy(p.hierarchy).set_operator(Sd, host=S)
                 self.ops.append((p, Ad, prec))
+            wp.synchronize_device(backend.device)
         backend.setups += 1
+        backend.setup_s += time.perf_counter() - t0
 
     def solve(self, b):
         b = np.asarray(b, dtype=float)
@@ -176,6 +182,7 @@ class KrylovSolve:
             return np.column_stack([self.solve(np.ascontiguousarray(c)) for c in b.T])
         be = self.backend
         x = np.zeros_like(b)
+        t0 = time.perf_counter()
         with wp.ScopedDevice(be.device):
             for k, (p, Ad, prec) in enumerate(self.ops):
                 bd = p.to_device(b[p.lo:p.hi])
@@ -186,4 +193,5 @@ class KrylovSolve:
                     its, res = mg.gmres(Ad, bd, xd, prec, self.rtol, RESTART, MAXITER)
                 be.log.append((self.method, k, its, res))
                 x[p.lo:p.hi] = p.from_device(xd)
+        be.solve_s += time.perf_counter() - t0
         return x
