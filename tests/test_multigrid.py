@@ -233,3 +233,30 @@ def test_nonnested_ladder_and_counts():
         ref = np.zeros(fe.n)
         ref[fe.free] = linalg.solve(fe.reduce(fe.K), _load(fe)[fe.free])
         assert its <= 15 and np.linalg.norm(x - ref) <= 1e-8 * np.linalg.norm(ref)
+
+
+def test_gmres_with_the_cycle_on_the_symmetric_part():
+    """Right-preconditioned GMRES on a nonsymmetric A = S + G (S = K + c M the clamped SPD part, G a
+    skew matrix on M's pattern, the Coriolis form of the structural tangent, here far larger) with the V-cycle on S
+    (set_operator on a kept hierarchy): the solution equals SuperLU's, to the conditioning times the
+    residual tolerance (1e-11 asked; 1e-8 allowed), in a mesh-independent count like PCG's."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+    fe = fe_of(16, 8)
+    fixed = mg.fixed_mask(fe.mesh, fe.root_inplane).ravel()
+    S = mg.constrained(fe.K + 1e4 * fe.M, fixed)          # c = 1e4 s^-2: b h^2 K against M at h ~ 0.02 s
+    B = sp.triu(1e4 * fe.M, 1).tocsr()           # a skew part of 30 % of the mass term, entrywise (the
+    B.data = np.random.default_rng(3).uniform(-0.3, 0.3, B.nnz) * np.abs(B.data)   # tangent's Coriolis: < 1 %)
+    A = (S + mg.constrained(B - B.T, fixed) - sp.diags(fixed.astype(float))).tocsr()
+    assert abs(A - A.T).max() >= 0.5 * abs(B).max()
+    M = mg.Multigrid(None, fe.mesh, fe.root_inplane).set_operator(mg.to_bsr(S, "cpu"))
+    ref = mg.Multigrid(fe.K + 1e4 * fe.M, fe.mesh, fe.root_inplane)
+    for a, b in zip(M.levels, ref.levels):      # the same hierarchy either way
+        assert abs(mg.to_scipy(a.A) - mg.to_scipy(b.A)).max() <= 1e-13 * abs(S).max()
+    f = np.where(fixed, 0.0, np.random.default_rng(4).standard_normal(fixed.size))
+    b = wp.array(f.reshape(-1, 6), dtype=mg.vec6d, device="cpu")
+    x = wp.zeros_like(b)
+    its, res = mg.gmres(mg.to_bsr(A, "cpu"), b, x, M, rtol=1e-11, restart=30)
+    want = spla.spsolve(A.tocsc(), f)
+    assert res <= 1e-10 and its <= 30
+    assert np.abs(x.numpy().ravel() - want).max() <= 1e-8 * np.abs(want).max()
