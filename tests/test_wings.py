@@ -275,3 +275,20 @@ def test_one_hinged_panel_runs(modes):
         r = tf.Simulation(case, **kw).run(progress=False).arrays
         assert r["hinge_moment"].shape[1] == 1 and np.all(np.isfinite(r["hinge_moment"]))
         assert np.abs(r["hinge_moment"]).max() > 0.0
+
+
+def test_stability_of_a_hinged_wing():
+    """`thermoflex stability` on a hinged wing (fixed drive, the hub held facing the sun, Rayleigh
+    b_K = 1e-3 s): it finds the steady state and the spectrum; with the weak thermal coupling of a 2 mm
+    aluminium wing the least damped oscillatory mode is the wing's first (a hinge) mode, its frequency
+    within 2 % of the clamped one (the thermal prestress of the steady state shifts it) and damped; a
+    moving drive is refused, naming the key."""
+    case = hinged_case(attitude={"mode": "prescribed", "profile": "inertial", "initial": "sun"},
+                       orbit={"beta_deg": 90.0}, damping={"rayleigh_stiffness": 1e-3})
+    out = tf.stability(case)
+    f1 = Structure(case).bodies[0].fe.clamped_modes(2)[0][0]
+    assert out["stable"] and out["max_growth_rate"] < 0.0
+    assert abs(out["frequency_hz"] / f1 - 1.0) < 0.02, (out["frequency_hz"], f1)
+    with pytest.raises(CaseError) as err:
+        tf.stability(case.override({"wing.0.drive": "prescribed", "wing.0.drive_rate": 0.1}))
+    assert "wing.0.drive" in str(err.value)
