@@ -61,8 +61,8 @@ def plot(results, path):
     on, off = results["self-shadowing"], results["no self-shadowing"]
     case_ = tf.load_case("two-wing-satellite")
     wings = [list(w.panels) for w in case_.wings]
-    fig = plt.figure(figsize=(9.0, 9.0))
-    gs = fig.add_gridspec(4, 1, height_ratios=[1.1, 1, 1, 1.3])
+    fig = plt.figure(figsize=(9.0, 10.5))
+    gs = fig.add_gridspec(5, 1, height_ratios=[1.1, 1, 1, 1.1, 1.1])
     ax0 = fig.add_subplot(gs[0])
     t = on["time"]
     for w in wings:
@@ -74,6 +74,7 @@ def plot(results, path):
     ax1 = fig.add_subplot(gs[1])
     ax2 = fig.add_subplot(gs[2], sharex=ax1)
     ax3 = fig.add_subplot(gs[3], sharex=ax1)
+    ax4 = fig.add_subplot(gs[4], sharex=ax1)
     names = ["+y inboard", "+y middle", "+y outboard", "-y inboard", "-y middle", "-y outboard"]
     for i in range(on["panel_illuminated_fraction"].shape[1]):
         ax1.plot(t, on["panel_illuminated_fraction"][:, i], label=names[i] if i < len(names) else f"panel {i}",
@@ -84,14 +85,23 @@ def plot(results, path):
     ax1.set_ylim(-0.05, 1.05)
     ax1.legend(fontsize=7, ncol=3, loc="lower right")
     ax2.set_ylabel("tip T_top - T_bottom\n[K]")
-    hinge = ["+y yoke-panel 0", "+y panel 0-1", "+y panel 1-2", "-y yoke-panel 0", "-y panel 0-1", "-y panel 1-2"]
+    hinge = ["yoke-panel 0", "panel 0-1", "panel 1-2"]
     for k in range(3):
-        ax3.plot(t, on["hinge_moment"][:, k], color=f"C{k}", label=f"{hinge[k]}, shadowed")
-        ax3.plot(t, off["hinge_moment"][:, k], color=f"C{k}", ls=":", label=f"{hinge[k]}, no self-shadowing")
-    ax3.set_ylabel("+y wing hinge\nmoment [N m]")
-    ax3.set_xlabel("time [s]")
-    ax3.legend(fontsize=6.5, ncol=2, loc="best")
-    for ax in (ax1, ax2, ax3):
+        ax3.plot(t, 1e3 * on["hinge_moment"][:, k], color=f"C{k}", label=f"+y {hinge[k]}")
+        ax3.plot(t, 1e3 * on["hinge_moment"][:, 3 + k], color=f"C{k}", ls="--", label=f"-y {hinge[k]}")
+        ax4.plot(t, 1e3 * (on["hinge_moment"][:, k] - off["hinge_moment"][:, k]), color=f"C{k}",
+                 label=f"+y {hinge[k]}")
+    ax3.set_ylabel("hinge moment\n[mN m]")
+    ax3.legend(fontsize=6.5, ncol=3, loc="best")
+    ax4.set_ylabel("hinge moment, shadow\non - off [mN m]")
+    ax4b = ax4.twinx()
+    ax4b.plot(t, 1e3 * (on["tip_deflection"][:, 2] - off["tip_deflection"][:, 2]), color="k", lw=1.0,
+              label="+y outboard tip deflection, on - off")
+    ax4b.set_ylabel("tip deflection,\non - off [mm]")
+    ax4.legend(fontsize=6.5, ncol=3, loc="upper left")
+    ax4b.legend(fontsize=6.5, loc="lower right")
+    ax4.set_xlabel("time [s]")
+    for ax in (ax1, ax2, ax3, ax4):
         ax.grid(alpha=0.3)
         if "illumination" in on:
             dark = 1.0 - np.asarray(on["illumination"])
