@@ -263,7 +263,8 @@ def cmd_check(args):
         limit, _ = time_step_limit(case)
         step = f"dt = {case.solver.dt} s <= {limit:.4g} s"
     budget = check_budget(estimate(case, kind, t_end))
-    print(f"{case.name}: valid ({len(case.plates)} plate(s), {step}, t_end = {t_end:g} s)")
+    wings = f" in {len(case.wings)} [[wing]](s)" if case.wings else ""
+    print(f"{case.name}: valid ({len(case.plates)} plate(s){wings}, {step}, t_end = {t_end:g} s)")
     print(f"  estimate: {budget.summary()}")
     return 0
 
