@@ -1,0 +1,260 @@
+"""The lowest clamped modes of a plate by a multigrid-preconditioned LOBPCG on the Warp device
+(issue 18 item 3, first increment; docs/multigrid.md, "Clamped modes by LOBPCG").
+
+K x = lambda M x with K, M the plate's free-dof stiffness and mass (SPD).  The operators are the
+plate's constrained 6 x 6 nodal BSR matrices on the device (the identity trick of fe/multigrid.py:
+a vector that is zero at the fixed dofs stays so); the preconditioner is one V-cycle of
+fe/multigrid.Multigrid on K.  The block vectors (n x m) and the Rayleigh-Ritz step on the small
+dense Gram matrices are host NumPy; each column goes to the device for K x, M x and the cycle
+(``warp.sparse.bsr_mv``) and back.
+
+Where B = 0 (K and M do not couple bending and membrane), the V-cycle on the whole K does not
+couple them either (P, the smoother's 6 x 6 blocks and the Galerkin operators are block-diagonal
+over the two groups), so one hierarchy serves the bending block and the membrane block, each
+solved on its own positions (PlateFE.clamped_modes' split, kept here: :func:`clamped_modes`).
+
+LOBPCG (Knyazev 2001) with the search space [X, W, P]: W = T R of the active (unconverged) columns
+only -- soft locking: a converged column stays in X and in the Rayleigh-Ritz step but gets no new
+directions -- and P the implicit conjugate directions.  The basis is made M-orthonormal by
+Cholesky-QR twice, and where the Gram matrix is not numerically positive definite by the
+eigenvalue-based SVQB, which drops the dependent directions (on a failure P is dropped first).
+K X and M X are recomputed exactly each iteration, so the residuals are true ones.  Start: the
+lowest modes of the coarsest grid's Galerkin pair (P^T K P, P^T M P) prolonged, which is why the
+outer iteration counts stay flat over the mesh ladder.  Stop: every wanted column has
+||K x - theta M x||_2 <= tol theta ||M x||_2.  The Ritz values then approximate the eigenvalues to
+about tol^2 (relative), and the vectors are M-orthonormal to round-off.
+"""
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import warp as wp
+import warp.sparse as wps
+
+from . import multigrid as mg
+
+#: the relative residual each wanted pair is taken to (eigenvalues to ~TOL^2)
+TOL = 1e-9
+MAXITER = 100
+#: a residual within FLOOR times the round-off of evaluating K x counts as converged
+FLOOR = 10.0
+EPS = np.finfo(float).eps
+#: guard columns beyond the wanted ones (faster convergence of the last wanted pair)
+GUARD = 4
+#: coarsest grid of the eigensolver's hierarchy (fe/multigrid.mesh_ladder): 16x8 -> 8x4
+COARSEST_NODES = 50
+
+
+def ineligible(fe) -> str | None:
+    """Why the multigrid eigensolver does not apply to the plate ``fe``, or None where it does."""
+    if getattr(fe, "support", "clamped") != "clamped" or not hasattr(fe, "mesh"):
+        return "not a root-clamped plate (a wing panel): direct eigensolver"
+    if len(mg.mesh_ladder(fe.mesh, COARSEST_NODES)) < 2:
+        return (f"the {fe.mesh.nx} x {fe.mesh.ny} mesh has no coarser grid (even counts halve down to "
+                f"{COARSEST_NODES} nodes): direct eigensolver")
+    if not np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free):
+        return "its supports are not the multigrid's root rule: direct eigensolver"
+    return None
+
+
+class PlateEigen:
+    """The device operators of one plate (constrained K and M, the V-cycle on K) and their
+    application to host blocks of vectors over a set of positions of the full nodal dofs."""
+
+    def __init__(self, fe, device=None, hierarchy=None):
+        self.device = device = device or fe.device
+        self.mesh = fe.mesh
+        self.fixed = mg.fixed_mask(fe.mesh, fe.root_inplane).ravel()
+        self.nn = fe.mesh.n_nodes
+        Kc = mg.constrained(fe.K, self.fixed)
+        Mc = mg.constrained(fe.M, self.fixed)
+        self.Kh, self.Mh = Kc, Mc
+        with wp.ScopedDevice(device):
+            self.K = mg.to_bsr(Kc, device)
+            self.M = mg.to_bsr(Mc, device)
+            if hierarchy is None:
+                self.mg = mg.Multigrid(Kc, fe.mesh, fe.root_inplane, device, coarsest_nodes=COARSEST_NODES)
+            else:                                           # a kept ladder: only the operators are set
+                self.mg = hierarchy.set_operator(self.K, host=Kc)
+            self._x = wp.zeros(self.nn, dtype=mg.vec6d, device=device)
+            self._y = wp.zeros(self.nn, dtype=mg.vec6d, device=device)
+        self._full = np.zeros(6 * self.nn)
+        #: operator applications (columns) of K, M and the cycle since construction
+        self.counts = {"K": 0, "M": 0, "T": 0}
+
+    def _apply(self, kind, X, idx):
+        X = np.asarray(X)
+        out = np.empty_like(X)
+        with wp.ScopedDevice(self.device):
+            for j in range(X.shape[1]):
+                self._full[idx] = X[:, j]
+                self._x.assign(self._full.reshape(-1, 6))
+                if kind == "T":
+                    self.mg.apply(self._x, self._y)
+                else:
+                    wps.bsr_mv(self.K if kind == "K" else self.M, self._x, self._y, alpha=1.0, beta=0.0)
+                out[:, j] = self._y.numpy().ravel()[idx]
+        self._full[idx] = 0.0
+        self.counts[kind] += X.shape[1]
+        return out
+
+    def operators(self, idx):
+        """(K, M, T) as functions of a host block (len(idx), c) on the full-dof positions ``idx``."""
+        idx = np.asarray(idx)
+        return tuple((lambda X, k=k: self._apply(k, X, idx)) for k in ("K", "M", "T"))
+
+    def coarse_start(self, idx, m, seed=0):
+        """(len(idx), m): the lowest m modes of the coarsest grid's Galerkin pair on the positions of
+        ``idx``'s dof kinds, prolonged (random columns where the coarse grid has too few)."""
+        P = sp.identity(6 * self.nn, format="csr")
+        for Pk in self.mg.P:
+            P = P @ mg.to_scipy(Pk)
+        dof_kinds = np.unique(np.asarray(idx) % 6)
+        cfix = self.mg.fixed[-1].ravel()
+        cdofs = np.flatnonzero(~cfix & np.isin(np.arange(cfix.size) % 6, dof_kinds))
+        Pg = P[idx][:, cdofs]
+        Kc = (Pg.T @ self.Kh[idx][:, idx] @ Pg).toarray()
+        Mc = (Pg.T @ self.Mh[idx][:, idx] @ Pg).toarray()
+        X = np.random.default_rng(seed).standard_normal((len(idx), m))
+        c = min(m, cdofs.size)
+        if c:
+            _, V = sla.eigh(0.5 * (Kc + Kc.T), 0.5 * (Mc + Mc.T), subset_by_index=[0, c - 1])
+            X[:, :c] = Pg @ V
+        return X
+
+
+def _against(V, Q, BQ):
+    """V minus its M-projection on the M-orthonormal Q (BQ = M Q), twice (classical Gram-Schmidt
+    with reorthogonalisation)."""
+    for _ in range(2):
+        V = V - Q @ (BQ.T @ V)
+    return V
+
+
+def _orthonormalize(V, BV, AV, drop=1e-10):
+    """M-orthonormal columns: Cholesky-QR twice on G = V^T M V (scaled to unit diagonal); where G is
+    not numerically positive definite, SVQB (its eigenvectors; the directions below ``drop`` of the
+    largest eigenvalue are dropped).  Returns (V, BV, AV) transformed alike."""
+    for _ in range(2):
+        G = V.T @ BV
+        G = 0.5 * (G + G.T)
+        d = np.sqrt(np.abs(np.diag(G)))
+        d[d == 0.0] = 1.0
+        Gs = G / d[:, None] / d[None, :]
+        try:
+            R = np.linalg.cholesky(Gs).T                        # Gs = R^T R
+            if np.diag(R).min() < 1e-4:                         # cond(Gs) > 1e8: Cholesky-QR loses
+                raise np.linalg.LinAlgError("ill-conditioned")
+            T = sla.solve_triangular(R, np.eye(R.shape[0])) / d[:, None]
+        except np.linalg.LinAlgError:                            # SVQB: drop the dependent directions
+            w, U = np.linalg.eigh(Gs)
+            keep = w > drop * w.max()
+            T = (U[:, keep] / np.sqrt(w[keep])) / d[:, None]
+        V, BV, AV = V @ T, BV @ T, AV @ T
+    return V, BV, AV
+
+
+def _ritz(S, BS, AS):
+    """Rayleigh-Ritz on the basis S (about M-orthonormal): (theta ascending, C)."""
+    H, G = S.T @ AS, S.T @ BS
+    return sla.eigh(0.5 * (H + H.T), 0.5 * (G + G.T))
+
+
+def lobpcg(K, M, T, X, k, tol=TOL, maxiter=MAXITER, Kabs=None):
+    """The k lowest eigenpairs of K x = lambda M x by LOBPCG from the block X (n, m >= k); K, M, T
+    functions of host blocks (T the preconditioner ~ K^-1).  A column has converged at a relative
+    residual ||K x - theta M x|| / (theta ||M x||) <= max(tol, FLOOR x the round-off of K x:
+    eps || |K| |x| || / (theta ||M x||)), ``Kabs`` the function |K| (none: tol alone).  Returns
+    (lam (k,), V (n, k) M-orthonormal, info: iterations, relative residuals, converged)."""
+    m = X.shape[1]
+    X, BX, AX = _orthonormalize(X, M(X), K(X))
+    theta, C = _ritz(X, BX, AX)
+    X, AX, BX = X @ C, AX @ C, BX @ C
+    P = None
+    history = []
+    it = 0
+    while True:
+        R = AX - BX * theta
+        scale = np.abs(theta) * np.linalg.norm(BX, axis=0)
+        res = np.linalg.norm(R, axis=0) / scale
+        if Kabs is not None:
+            res = res * np.minimum(1.0, tol / (FLOOR * EPS * np.linalg.norm(Kabs(np.abs(X)), axis=0) / scale))
+        history.append(float(res[:k].max()))
+        if res[:k].max() <= tol or it >= maxiter:
+            break
+        it += 1
+        active = np.flatnonzero(res > tol)                    # soft locking: no new directions for the rest
+        W = _against(T(R[:, active]), X, BX)
+        W, BW, AW = _orthonormalize(W, M(W), K(W))
+        blocks = [(X, BX, AX), (W, BW, AW)]
+        if P is not None:
+            Pa = _against(_against(P[:, active], X, BX), W, BW)
+            Pa, BPa, APa = _orthonormalize(Pa, M(Pa), K(Pa))
+            if Pa.shape[1]:
+                blocks.append((Pa, BPa, APa))
+        S, BS, AS = (np.hstack([b[i] for b in blocks]) for i in range(3))
+        theta_all, C = _ritz(S, BS, AS)
+        C = C[:, :m]
+        P = S[:, m:] @ C[m:]                                  # the new X's part outside the old X
+        X = S @ C
+        X, BX, AX = _orthonormalize(X, M(X), K(X))            # exact images: true residuals
+        theta, C = _ritz(X, BX, AX)
+        X, AX, BX = X @ C, AX @ C, BX @ C
+    info = {"iterations": it, "residuals": res[:k], "history": history, "converged": bool(res[:k].max() <= tol)}
+    return theta[:k], X[:, :k], info
+
+
+def _normalise_signs(V):
+    """Each column's largest-magnitude entry positive (the eigensolvers' signs are arbitrary)."""
+    j = np.argmax(np.abs(V), axis=0)
+    s = np.sign(V[j, np.arange(V.shape[1])])
+    s[s == 0] = 1.0
+    return V * s
+
+
+def lowest(op: PlateEigen, idx, count, tol=TOL, maxiter=MAXITER, guard=GUARD):
+    """The ``count`` lowest pairs on the full-dof positions ``idx`` (a group that K and M do not
+    couple to the rest): (lam, V over idx, info)."""
+    n = len(idx)
+    m = min(count + guard, n // 3)
+    if m < count:                                             # too small for a block method: dense
+        Kd, Md = op.Kh[idx][:, idx].toarray(), op.Mh[idx][:, idx].toarray()
+        lam, V = sla.eigh(Kd, Md, subset_by_index=[0, count - 1])
+        return lam, V, {"iterations": 0, "dense": True, "converged": True}
+    K, M, T = op.operators(idx)
+    Ka = abs(op.Kh[idx][:, idx]).tocsr()
+    lam, V, info = lobpcg(K, M, T, op.coarse_start(idx, m), count, tol, maxiter, Kabs=lambda X: Ka @ X)
+    return lam, V, info
+
+
+def clamped_modes(fe, count=6, tol=TOL, maxiter=MAXITER, device=None):
+    """(lam (k,), V (n_free, k) M-orthonormal, info) of the plate ``fe`` (PlateFE) clamped at its
+    root, the k = min(count, n_free - 2) lowest, by the multigrid LOBPCG; the bending / membrane
+    split and merge of PlateFE.clamped_modes where B = 0.  Signs: each mode's largest entry positive.
+    Raises ValueError with the reason where the solver does not apply (:func:`ineligible`)."""
+    reason = ineligible(fe)
+    if reason:
+        raise ValueError(reason)
+    op = PlateEigen(fe, device)
+    free = fe.free
+    K, M = fe.reduce(fe.K), fe.reduce(fe.M)
+    k = min(count, free.size - 2)
+    b, m = fe.free_groups()
+    info = {"blocks": {}}
+    if fe.coupled or K[b][:, m].count_nonzero() or M[b][:, m].count_nonzero():
+        lam, vec, info["blocks"]["coupled"] = lowest(op, free, k, tol, maxiter)
+    else:
+        lam_b, vec_b, info["blocks"]["bending"] = lowest(op, free[b], min(k, b.size - 2), tol, maxiter)
+        j = min(k, 6, m.size - 2)
+        lam_m, vec_m, info["blocks"]["membrane"] = lowest(op, free[m], j, tol, maxiter)
+        if j < min(k, m.size - 2) and (lam_m[-1] < lam_b[-1] or lam_b.size + j < k):   # more may count
+            lam_m, vec_m, info["blocks"]["membrane"] = lowest(op, free[m], min(k, m.size - 2), tol, maxiter)
+        lam = np.concatenate([lam_b, lam_m])
+        vec = np.zeros((free.size, lam.size))
+        vec[b, :lam_b.size] = vec_b
+        vec[m, lam_b.size:] = vec_m
+        o = np.argsort(lam, kind="stable")[:k]
+        lam, vec = lam[o], vec[:, o]
+    info["iterations"] = sum(v["iterations"] for v in info["blocks"].values())
+    info["applications"] = dict(op.counts)
+    info["levels"] = len(op.mg.levels)
+    return lam, _normalise_signs(vec), info
