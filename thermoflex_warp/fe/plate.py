@@ -189,9 +189,11 @@ class PlateFE:
         dirs = self.direction[self.free]
         return np.flatnonzero(dirs == 2), np.flatnonzero(dirs != 2)
 
-    def clamped_modes(self, count=6):
+    def clamped_modes(self, count=6, solver="direct"):
         """Natural frequencies [Hz] and mode shapes (full numbering, M-orthonormal) of the plate clamped
-        at its root, the ``count`` lowest.
+        at its root, the ``count`` lowest.  ``solver="krylov"``: the multigrid LOBPCG on the plate's
+        device (fe/eigen.py; each mode's largest entry positive), where the mesh has a coarser grid;
+        else the direct solve below, with the reason kept in ``self.modes_fallback``.
 
         Without bending-membrane coupling (B = 0: symmetric stacks and isotropic plates; the mass
         keeps only pairs of one direction) the eigenproblem splits exactly: the bending block (w,
@@ -200,6 +202,14 @@ class PlateFE:
         has exactly no membrane part, so a membrane load has exactly no modal component).
         Membrane modes are computed only as far as they can fall among the lowest ``count``.  A
         laminate with B != 0 takes the coupled eigenproblem."""
+        if solver == "krylov":
+            from . import eigen
+            self.modes_fallback = eigen.ineligible(self)
+            if self.modes_fallback is None:
+                lam, vec, self.modes_info = eigen.clamped_modes(self, count)
+                full = np.zeros((self.n, lam.size))
+                full[self.free] = vec
+                return np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi), full
         K, M = self.reduce(self.K).tocsc(), self.reduce(self.M).tocsc()
         k = min(count, K.shape[0] - 2)
         b, m = self.free_groups()
