@@ -199,10 +199,11 @@ class ReducedPlate(FlexiblePlate):
     M -> I, K -> diag(w^2)); loads are projected each step (Phi^T f); slopes and deflections are
     expanded back to the full mesh, where the heating and the temperatures stay."""
 
-    def __init__(self, full: FlexiblePlate, n_modes: int):
+    def __init__(self, full: FlexiblePlate, n_modes: int, linear_solver="direct"):
         self.full = full
         self.fe = full.fe
-        f, V = full.fe.clamped_modes(n_modes)
+        # "krylov": a plate's modes by the multigrid LOBPCG (fe/eigen.py); a wing keeps the direct solve
+        f, V = full.fe.clamped_modes(n_modes) if full.is_wing else full.fe.clamped_modes(n_modes, linear_solver)
         Phi = V[full.fe.free]
         self.omega = 2.0 * np.pi * f              #: [rad/s] the modes' clamped frequencies
         self.Phi = Phi

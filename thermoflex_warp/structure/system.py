@@ -185,7 +185,7 @@ class Structure:
         self.stiff = [PlateStiffening(b) for b in self.bodies] if self.stiffening else None
         if self.n_modes > 0:                       # the fast path: N clamped modes per plate
             full = self.bodies
-            self.bodies = [ReducedPlate(b, self.n_modes) for b in full]
+            self.bodies = [ReducedPlate(b, self.n_modes, case.solver.linear_solver) for b in full]
             if self.stiff is not None:
                 self.stiff = [ReducedStiffening(s, b) for s, b in zip(self.stiff, self.bodies)]
         for k in self.servos:                      # the servo's inertia: the rotor's and the wing's about the axis
