@@ -10,7 +10,8 @@ bandwidth; a coupled step (full model, and the reduced structure with 20 modes) 
 heating, assembly, solve and the rest, with its setup time; thermal-only steps with the direct
 and the Krylov solve side by side; the full model's coupled step with the structure's
 multigrid-preconditioned Krylov solves (``--parts multigrid``: grids, mean iterations per
-structural solve, seconds in those solves); the exponent of step cost against dofs (least squares);
+structural solve, seconds in those solves); the plate's lowest clamped modes by the direct
+solver and by the multigrid LOBPCG (``--parts modes``: seconds, outer iterations); the exponent of step cost against dofs (least squares);
 peak host and GPU memory.
 """
 import json
@@ -191,6 +192,27 @@ def _multigrid_timing(nx, ny, device, steps):
             "mg_solve_s": kr.solve_s / steps, "mg_setup_s": kr.setup_s / steps, "mg_step_s": total}
 
 
+def _modes_timing(mesh, plate, mat, device, count):
+    """The plate's ``count`` lowest clamped modes by the direct solver (SuperLU shift-invert Lanczos)
+    and by the multigrid LOBPCG (fe/eigen.py): seconds of each (one call, operators assembled
+    before), LOBPCG's outer iterations (bending + membrane blocks) and operator applications, and
+    the largest relative difference of the eigenvalues."""
+    fe = PlateFE(mesh, plate, Section.coerce(mat, plate.thickness), device=device)
+    t0 = time.perf_counter()
+    f0, _ = fe.clamped_modes(count)
+    t1 = time.perf_counter()
+    f1, _ = fe.clamped_modes(count, solver="krylov")
+    t2 = time.perf_counter()
+    out = {"modes_direct_s": t1 - t0, "modes_fallback": fe.modes_fallback}
+    if fe.modes_fallback is None:
+        info = fe.modes_info
+        out.update({"modes_lobpcg_s": t2 - t1, "modes_iterations": info["iterations"],
+                    "modes_block_iterations": {k: v["iterations"] for k, v in info["blocks"].items()},
+                    "modes_cycles": info["applications"]["T"], "modes_levels": info["levels"],
+                    "modes_max_rel_diff": float(np.max(np.abs(f1 ** 2 / f0 ** 2 - 1.0)))})
+    return out
+
+
 def _stage(text):
     """One line on stderr per finished stage of a long row, so that a run killed at a time limit
     still says how far it got (the JSON rows are written per mesh)."""
@@ -260,7 +282,7 @@ def _thermal_step_timing(nx, ny, device, steps, linear_solver):
     return (time.perf_counter() - t0) / steps
 
 
-PARTS = ("assembly", "skfem", "flux", "thermal", "full", "reduced", "multigrid")
+PARTS = ("assembly", "skfem", "flux", "thermal", "full", "reduced", "multigrid", "modes")
 
 
 def fit_exponent(rows, key, lo=1e4, hi=1.1e6):
@@ -334,6 +356,8 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
                 row.update({f"{k}_reduced": v for k, v in st.items()})
             if "multigrid" in parts and row["dofs"] <= full_limit:
                 row.update(_multigrid_timing(nx, ny, device, steps))
+            if "modes" in parts and row["dofs"] <= full_limit:
+                row.update(_modes_timing(mesh, plate, mat, device, modes))
             row["peak_mem_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
             row["peak_gpu_mem_mb"] = (wp.get_mempool_used_mem_high(device) / 2 ** 20
                                       if cuda and wp.is_mempool_enabled(device) else None)
@@ -352,7 +376,8 @@ def print_table(rows, stream=None):
             ("assemble_skfem_s", "{:>10.4f}"), ("flux_s", "{:>9.2e}"), ("flux_gbps", "{:>7.1f}"),
             ("step_s", "{:>8.4f}"), ("solve_s", "{:>8.4f}"), ("step_s_reduced", "{:>8.4f}"),
             ("thermal_step_direct_s", "{:>8.4f}"), ("thermal_step_krylov_s", "{:>8.4f}"), ("mg_levels", "{:>3d}"),
-            ("mg_iterations", "{:>6.1f}"), ("mg_solve_s", "{:>8.4f}"), ("peak_mem_mb", "{:>8.0f}")]
+            ("mg_iterations", "{:>6.1f}"), ("mg_solve_s", "{:>8.4f}"), ("modes_direct_s", "{:>8.3f}"),
+            ("modes_lobpcg_s", "{:>8.3f}"), ("modes_iterations", "{:>4d}"), ("peak_mem_mb", "{:>8.0f}")]
     cells = [[("-" if r.get(c) is None else f.format(r[c]).strip()) for c, f in cols] for r in rows]
     width = [max([len(c)] + [len(row[i]) for row in cells]) for i, (c, _) in enumerate(cols)]
     print(" ".join(f"{c:>{w}}" for (c, _), w in zip(cols, width)), file=out)
