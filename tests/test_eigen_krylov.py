@@ -131,3 +131,17 @@ def test_cuda_equals_cpu():
     f2, V2 = g.clamped_modes(COUNT, solver="krylov")
     np.testing.assert_allclose(f2, f1, rtol=1e-10)
     _check_against_direct(fe, f1, V1, f2, V2)
+
+
+def test_a_kept_hierarchy_gives_the_same_modes():
+    """PlateEigen on a kept Multigrid ladder (set_operator on a copy, as structural_krylov.py does)
+    equals the one that builds its own: the same operators, so the same iterates (to round-off)."""
+    from thermoflex_warp.fe import multigrid as mg
+    fe, _, _, f1, _, _ = _both(16, 8)
+    ladder = mg.Multigrid(None, fe.mesh, fe.root_inplane, "cpu", coarsest_nodes=eigen.COARSEST_NODES)
+    op = eigen.PlateEigen(fe, hierarchy=ladder)
+    assert ladder.levels == [] and len(op.mg.levels) == 2
+    b, _ = fe.free_groups()
+    lam, _, info = eigen.lowest(op, fe.free[b], 4)
+    lam_ref = (2 * np.pi * f1[:4]) ** 2          # the 4 lowest of the 16x8 plate are bending modes
+    np.testing.assert_allclose(lam, lam_ref, rtol=1e-10)

@@ -24,6 +24,8 @@ outer iteration counts stay flat over the mesh ladder.  Stop: every wanted colum
 ||K x - theta M x||_2 <= tol theta ||M x||_2.  The Ritz values then approximate the eigenvalues to
 about tol^2 (relative), and the vectors are M-orthonormal to round-off.
 """
+import copy
+
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
@@ -73,8 +75,8 @@ class PlateEigen:
             self.M = mg.to_bsr(Mc, device)
             if hierarchy is None:
                 self.mg = mg.Multigrid(Kc, fe.mesh, fe.root_inplane, device, coarsest_nodes=COARSEST_NODES)
-            else:                                           # a kept ladder: only the operators are set
-                self.mg = hierarchy.set_operator(self.K, host=Kc)
+            else:                       # a kept ladder (grids, P, R): only the operators are set, on a copy
+                self.mg = copy.copy(hierarchy).set_operator(self.K, host=Kc)
             self._x = wp.zeros(self.nn, dtype=mg.vec6d, device=device)
             self._y = wp.zeros(self.nn, dtype=mg.vec6d, device=device)
         self._full = np.zeros(6 * self.nn)
@@ -164,7 +166,8 @@ def lobpcg(K, M, T, X, k, tol=TOL, maxiter=MAXITER, Kabs=None):
     functions of host blocks (T the preconditioner ~ K^-1).  A column has converged at a relative
     residual ||K x - theta M x|| / (theta ||M x||) <= max(tol, FLOOR x the round-off of K x:
     eps || |K| |x| || / (theta ||M x||)), ``Kabs`` the function |K| (none: tol alone).  Returns
-    (lam (k,), V (n, k) M-orthonormal, info: iterations, relative residuals, converged)."""
+    (lam (k,), V (n, k) M-orthonormal, info: iterations, the residuals relative to that stop (<= tol:
+    converged), their history (the largest wanted one per iteration), converged)."""
     m = X.shape[1]
     X, BX, AX = _orthonormalize(X, M(X), K(X))
     theta, C = _ritz(X, BX, AX)
