@@ -99,8 +99,7 @@ class Model:
         if self.structure is None:            # the rigid satellite: sun-tracking drives point ideally
             for lay, d in zip(case.layout(), self.drives):
                 if isinstance(d, SunTrackingDrive):
-                    d.C_ref = np.asarray(self.meshes[lay.plates[0]].C_BP, dtype=float)
-                    d.cell_sign = 1.0 if case.plates[lay.plates[0]].cell_face == "top" else -1.0
+                    d.aim(self.meshes[lay.plates[0]].C_BP, case.plates[lay.plates[0]].cell_face)
                     d.ideal = (lambda t, d=d: sun_target(d, d.C_ref, *self.attitude.rigid(t),
                                                          self.orbit.environment(t).sun))
 

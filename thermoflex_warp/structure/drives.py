@@ -97,6 +97,11 @@ class SunTrackingDrive(Drive):
     def moving(self) -> bool:
         return True
 
+    def aim(self, C_ref, cell_face):
+        """The cells the servo points: the inboard panel's axes at phi0 and its ``cell_face``."""
+        self.C_ref = np.asarray(C_ref, dtype=float)
+        self.cell_sign = 1.0 if cell_face == "top" else -1.0
+
     def begin_step(self, t, h, phi, phid, phir, target, target_rate):
         """Plan the drive's motion over [t, t + h] from its state (phi, phi', phi_r) and the target."""
         aim = phir + _wrap(target + target_rate * h - phir)
@@ -198,11 +203,8 @@ def relative_terms(b, Om, Omd, w, q, qd, B):
     Returns (int e dm [N/kg kg: hub axes], int u x e dm [about the hub origin, hub axes], int N^T C^T e dm
     [elastic coordinates]): the body's extra translational, rotational and elastic inertia forces."""
     E = _skew(Omd) + _skew(Om) @ _skew(Om) + 2.0 * _skew(w) @ _skew(Om)
-    S = b.first_moment(q)
-    S_rho = S - b.mass * b.root
-    F = E @ S_rho + 2.0 * np.cross(Om, b.translation_coupling() @ qd)
-    J_uu = b.C @ b.second_moment_P(q, B) @ b.C.T
-    J_urho = J_uu - np.outer(S, b.root)
+    S, J_urho = _moments(b, q, B)
+    F = E @ (S - b.mass * b.root) + 2.0 * np.cross(Om, b.translation_coupling() @ qd)
     M = np.einsum("abc,cd,bd->a", _EPS, E, J_urho) + b.gyroscopic_moment(Om, qd, B)
     E_P = b.C.T @ E @ b.C
     B_rel = B - np.einsum("ik,j->ijk", b.Sbar, b.rP)
@@ -213,6 +215,11 @@ def relative_terms(b, Om, Omd, w, q, qd, B):
 def relative_momentum(b, Om, q, B):
     """(int Omega x rho dm [hub axes], int u x (Omega x rho) dm [hub axes]): the body's linear and
     angular momentum of its turn relative to the hub."""
-    S = b.first_moment(q)
-    J_urho = b.C @ b.second_moment_P(q, B) @ b.C.T - np.outer(S, b.root)
+    S, J_urho = _moments(b, q, B)
     return np.cross(Om, S - b.mass * b.root), np.trace(J_urho) * Om - J_urho.T @ Om
+
+
+def _moments(b, q, B):
+    """(S = int u dm, J_urho = int u rho^T dm) of a body [hub axes], rho = u - r from its root r."""
+    S = b.first_moment(q)
+    return S, b.C @ b.second_moment_P(q, B) @ b.C.T - np.outer(S, b.root)

@@ -193,8 +193,8 @@ class Structure:
             S0 = b.first_moment(np.zeros(b.nf))
             J = b.C @ b.second_moment_P(np.zeros(b.nf)) @ b.C.T - np.outer(S0, r) - np.outer(r, S0) + b.mass * np.outer(r, r)
             d.J = d.drive_inertia + float(np.trace(J) - d.axis @ J @ d.axis)
-            d.C_ref = np.asarray(self.meshes[self.layout[k].plates[0]].C_BP, dtype=float)
-            d.cell_sign = 1.0 if case.plates[self.layout[k].plates[0]].cell_face == "top" else -1.0
+            p0 = self.layout[k].plates[0]
+            d.aim(self.meshes[p0].C_BP, case.plates[p0].cell_face)
         sizes = [b.nf for b in self.bodies]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.nf = int(self.offsets[-1])
