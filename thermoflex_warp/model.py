@@ -64,9 +64,11 @@ class Model:
         self.structural_scheme = SecondOrderAlpha(float(sol.rho_inf))
         self.structure = self.thermal = self.loads = self.shadow = None
         #: one Drive a wing (structure/drives.py; None for a [[plate]]), shared with the structure
-        self.drives = drives_of(case.layout())
+        #: the wings (config.wings.WingLayout; a [[plate]] is a one-panel wing), built once
+        self.layout = case.layout()
+        self.drives = drives_of(self.layout)
         #: plate -> the moving drive that turns it
-        self.plate_drives = {p: d for lay, d in zip(case.layout(), self.drives)
+        self.plate_drives = {p: d for lay, d in zip(self.layout, self.drives)
                              if d is not None and d.moving for p in lay.plates}
         self.heaters, self.warnings = [], []
         with wp.ScopedDevice(self.device):
@@ -97,7 +99,7 @@ class Model:
         if self.thermal is not None:
             self.warnings = self._check_stiffness()
         if self.structure is None:            # the rigid satellite: sun-tracking drives point ideally
-            for lay, d in zip(case.layout(), self.drives):
+            for lay, d in zip(self.layout, self.drives):
                 if isinstance(d, SunTrackingDrive):
                     d.aim(self.meshes[lay.plates[0]].C_BP, case.plates[lay.plates[0]].cell_face)
                     d.ideal = (lambda t, d=d: sun_target(d, d.C_ref, *self.attitude.rigid(t),

@@ -48,7 +48,7 @@ class RecordPoint:
         m, s = self.model, self.state
         sun = np.asarray(self.environment.sun, dtype=float)
         out = []
-        for lay in m.case.layout():
+        for lay in m.layout:
             p0 = lay.plates[0]
             mesh, pl = m.meshes[p0], m.case.plates[p0]
             turn = m.plate_drives[p0].rotation(s.t) if p0 in m.plate_drives else np.eye(3)
