@@ -23,7 +23,11 @@ import warp as wp
 
 from . import shape
 
-wp.set_module_options({"enable_backward": False})
+# max_unroll 4 (Warp's default is 16): the exact albedo's 3 x 8 Gauss points, each with two
+# 3-piece arc integrals, unrolled into every kernel that calls face_fluxes made a 3.5 MB cubin
+# that NVRTC took 321 s to build for sm_90 (a first CUDA run waited minutes); at 4 it builds in
+# 8 s (565 KB) and the CPU kernel runs as fast (0.0019 vs 0.0020 s at 128x64; docs/performance.md).
+wp.set_module_options({"enable_backward": False, "max_unroll": 4})
 
 NFLUX = 6
 
