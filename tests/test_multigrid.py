@@ -1,6 +1,7 @@
 """Geometric multigrid for the clamped plate stiffness (issue 18 item 1, first increment;
 docs/multigrid.md): the nested prolongation, the Galerkin products, the hierarchy, and the
 mesh-independent iteration counts of the V-cycle-preconditioned CG."""
+import inspect
 import numpy as np
 import pytest
 import warp as wp
@@ -186,8 +187,9 @@ def test_warp_cg_with_the_cycle_as_preconditioner(device):
     M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, device)
     b = wp.array(f.reshape(-1, 6), dtype=mg.vec6d, device=device)
     x = wp.zeros_like(b)
-    its, res, atol = cg(M.levels[0].A, b, x, tol=1e-8, maxiter=100, M=M.linear_operator(), check_every=1,
-                        use_graph=False)
+    # use_graph (Warp >= 1.20) off: the cycle's Python-side launches are not graph-capturable
+    extra = {"use_graph": False} if "use_graph" in inspect.signature(cg).parameters else {}
+    its, res, atol = cg(M.levels[0].A, b, x, tol=1e-8, maxiter=100, M=M.linear_operator(), check_every=1, **extra)
     assert res <= atol
     assert its == mg.pcg(M.levels[0].A, b, wp.zeros_like(b), M)[0]
     ref = np.zeros(fe.n)

@@ -11,9 +11,16 @@ of the numbers, with the measured differences in the commit message).  The runs:
 bundled case at a coarse mesh and each run kind, the three coupling models, the direct and the
 Krylov thermal solves, the reduced structure, nodal fields, two plates, a controlled attitude
 and checkpointed runs that were stopped and resumed.  Moving code must not change an
-operation's order, so each array must equal its reference to 1e-12 relative (float64
-round-off of a few hundred steps is ~1e-14; a real change of the physics or of the
-iteration sequence moves them by far more).  Integer arrays (Newton iterations) must be equal.
+operation's order, but the libraries beneath it may: another NumPy / SciPy build (SuperLU's
+ordering, BLAS's summation order) perturbs each linear solve by ~eps cond(A) relative, the condition number of
+a stiff plate beside its rigid border amplifying the 1e-16 of float64: each array must equal its
+reference to RTOL = 1e-9 of its largest value, plus ATOL = 1e-12 in its SI unit for arrays that
+are themselves round-off (a free-floating satellite's linear momentum, ~1e-9 N s; an attitude
+error of 1e-6 deg).  A fresh install on 2026-12-21 (NumPy 2.4.6, SciPy 1.17.1; Warp
+1.19.0 and 1.20.1 alike) moved them by at most 1.3e-8 of such a round-off array's own largest value and
+2.8e-11 of a real one's.  A real change of the physics or of the iteration sequence moves them
+by far more (the default Newton tolerance, `[solver] tolerance`, is 1e-8).  Integer arrays (Newton
+iterations) must be equal.
 """
 import sys
 from pathlib import Path
@@ -26,7 +33,8 @@ sys.path.insert(0, str(HERE))
 
 from runs import RESUMED, RUNS, run  # noqa: E402
 
-RTOL = 1e-12
+RTOL = 1e-9
+ATOL = 1e-12
 #: result arrays added after the references were written (new outputs; the old arrays must not change)
 ADDED = {"root_force", "root_moment", "cell_pointing_error_deg"}        # issue 17 item 4
 
@@ -51,4 +59,4 @@ def test_results_equal_the_reference(name, tmp_path, monkeypatch):
             assert np.array_equal(a, b), k
         else:
             scale = max(float(np.max(np.abs(b))) if b.size else 0.0, 1e-300)
-            assert float(np.max(np.abs(a - b), initial=0.0)) <= RTOL * scale, k
+            assert float(np.max(np.abs(a - b), initial=0.0)) <= RTOL * scale + ATOL, k
