@@ -118,6 +118,19 @@ def test_runs_equal_direct(name, mesh, two, kind):
     _assert_runs_agree(m, ref, got)
 
 
+def test_odd_counts_run_on_the_non_nested_ladder():
+    """18x9 (odd ny): the ladder coarsens on non-nested grids, 18x9 -> 9x5 -> 5x3 -> 3x2 (sk.ODD; the
+    Galerkin coarse spaces are valid but not nested, docs/multigrid.md), and a spinning free-hub run
+    equals the direct one to the Newton tolerance, as on the nested ladder."""
+    over = {"attitude.angular_velocity": [0.0, 0.05, 0.02]}
+    m, _, ref = _run(_case(mesh=(18, 9), solver="direct", **over), "mechanical-only", 8)
+    _, sol, got = _run(_case(mesh=(18, 9), **over), "mechanical-only", 8)
+    kr = sol.stepper.krylov
+    assert kr is not None and [(g.nx, g.ny) for g in kr.plates[0].hierarchy.meshes] == [(18, 9), (9, 5), (5, 3), (3, 2)]
+    assert any(k == "gmres" for k, *_ in kr.log)
+    _assert_runs_agree(m, ref, got)
+
+
 def _iterations(mesh):
     """Mean PCG iterations of the M_ff solves at t = 0 and mean GMRES iterations of one step's
     tangent solves, aluminium-plate, free hub spinning, mechanical-only."""

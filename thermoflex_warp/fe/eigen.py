@@ -44,14 +44,16 @@ EPS = np.finfo(float).eps
 GUARD = 4
 #: coarsest grid of the eigensolver's hierarchy (fe/multigrid.mesh_ladder): 16x8 -> 8x4
 COARSEST_NODES = 50
+#: odd element counts coarsen on non-nested grids, as the structure's solves do (solvers/structural_krylov.ODD)
+ODD = "coarsen"
 
 
 def ineligible(fe) -> str | None:
     """Why the multigrid eigensolver does not apply to the plate ``fe``, or None where it does."""
     if getattr(fe, "support", "clamped") != "clamped" or not hasattr(fe, "mesh"):
         return "not a root-clamped plate (a wing panel): direct eigensolver"
-    if len(mg.mesh_ladder(fe.mesh, COARSEST_NODES)) < 2:
-        return (f"the {fe.mesh.nx} x {fe.mesh.ny} mesh has no coarser grid (even counts halve down to "
+    if len(mg.mesh_ladder(fe.mesh, COARSEST_NODES, ODD)) < 2:
+        return (f"the {fe.mesh.nx} x {fe.mesh.ny} mesh has no coarser grid (the ladder coarsens down to "
                 f"{COARSEST_NODES} nodes): direct eigensolver")
     if not np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free):
         return "its supports are not the multigrid's root rule: direct eigensolver"
@@ -74,7 +76,7 @@ class PlateEigen:
             self.K = mg.to_bsr(Kc, device)
             self.M = mg.to_bsr(Mc, device)
             if hierarchy is None:
-                self.mg = mg.Multigrid(Kc, fe.mesh, fe.root_inplane, device, coarsest_nodes=COARSEST_NODES)
+                self.mg = mg.Multigrid(Kc, fe.mesh, fe.root_inplane, device, coarsest_nodes=COARSEST_NODES, odd=ODD)
             else:                       # a kept ladder (grids, P, R): only the operators are set, on a copy
                 self.mg = copy.copy(hierarchy).set_operator(self.K, host=Kc)
             self._x = wp.zeros(self.nn, dtype=mg.vec6d, device=device)

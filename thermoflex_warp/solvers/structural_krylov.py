@@ -23,7 +23,7 @@ and the 6-row rigid border stay on the host, StructuralStepper._factor).
 Falls back to the direct solves (with the reason in :func:`select`'s second value, also kept as
 ``StructuralStepper.krylov_reason``) for the reduced model, for a hinged wing (several panels sharing
 dofs at the hinges), for a plate whose mesh has no coarser grid (the ladder stops at
-``COARSEST_NODES`` nodes or at an odd element count), and for a support the hierarchy's rule does
+``COARSEST_NODES`` nodes; odd counts coarsen on non-nested grids, ``ODD``), and for a support the hierarchy's rule does
 not describe.  The solves stop at a relative residual ``rtol = min(1e-10, 1e-2 tol)`` (tol the
 Newton's), so the Newton converges to the same tolerance as with SuperLU.
 """
@@ -39,6 +39,10 @@ from ..fe import multigrid as mg
 
 #: the coarsest grid of a structural hierarchy: halve while a grid has more nodes (8x4 -> 4x2)
 COARSEST_NODES = 20
+#: odd element counts coarsen on non-nested grids (fe/multigrid.mesh_ladder): 580x290 -> 290x145 ->
+#: 145x73 -> ... -> 5x3 (18 MG-PCG iterations, docs/multigrid.md) where the nested ladder stopped at
+#: 290x145 (2.5e5 dofs for a host SuperLU once a cycle: the 580x290 bench row did not finish in 170 s)
+ODD = "coarsen"
 #: relative residual of the one-off SPD solves (initial equilibrium and accelerations): the initial
 #: accelerations are M^-1 of the equilibrium's residual, so that residual is taken to round-off
 STATIC_RTOL = 1e-13
@@ -57,10 +61,10 @@ def ineligible(structure) -> str | None:
         if getattr(b, "n_panels", 1) > 1 or not hasattr(b.fe, "mesh"):
             return f"body {i} is a hinged wing (panels sharing hinge dofs): not in this increment, direct solves"
         fe = b.fe
-        ladder = mg.mesh_ladder(fe.mesh, COARSEST_NODES)
+        ladder = mg.mesh_ladder(fe.mesh, COARSEST_NODES, ODD)
         if len(ladder) < 2:
-            return (f"body {i}: the {fe.mesh.nx} x {fe.mesh.ny} mesh has no coarser grid (the ladder halves even "
-                    f"counts down to {COARSEST_NODES} nodes): direct solves")
+            return (f"body {i}: the {fe.mesh.nx} x {fe.mesh.ny} mesh has no coarser grid (the ladder coarsens "
+                    f"down to {COARSEST_NODES} nodes): direct solves")
         if not np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free):
             return f"body {i}: its supports are not the multigrid's root rule: direct solves"
     return None
@@ -87,7 +91,7 @@ class PlateBlock:
         self.free = np.asarray(fe.free)
         self.n_nodes = fe.mesh.n_nodes
         self.fixed = np.flatnonzero(mg.fixed_mask(fe.mesh, fe.root_inplane).ravel())
-        self.hierarchy = mg.Multigrid(None, fe.mesh, fe.root_inplane, device, coarsest_nodes=COARSEST_NODES)
+        self.hierarchy = mg.Multigrid(None, fe.mesh, fe.root_inplane, device, coarsest_nodes=COARSEST_NODES, odd=ODD)
 
     def embed(self, A: sp.spmatrix) -> sp.csr_matrix:
         """The plate's free-dof block ``A`` in the full 6 x 6 nodal layout: 1 on the fixed diagonal."""
