@@ -45,3 +45,15 @@ def lincomb(a, y, z, alpha, beta):
     """z = alpha a + beta y."""
     wp.launch(lincomb_kernel, dim=a.shape[0], inputs=[a, y, z, wp.float64(alpha), wp.float64(beta)],
               device=a.device)
+
+
+@wp.kernel
+def scale_kernel(x: wp.array(dtype=vec6d), alpha: wp.float64):
+    """x *= alpha."""
+    i = wp.tid()
+    x[i] = alpha * x[i]
+
+
+def scale(x, alpha):
+    """x *= alpha."""
+    wp.launch(scale_kernel, dim=x.shape[0], inputs=[x, wp.float64(alpha)], device=x.device)

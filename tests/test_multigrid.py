@@ -262,3 +262,21 @@ def test_gmres_with_the_cycle_on_the_symmetric_part():
     want = spla.spsolve(A.tocsc(), f)
     assert res <= 1e-10 and its <= 30
     assert np.abs(x.numpy().ravel() - want).max() <= 1e-8 * np.abs(want).max()
+
+
+def test_lambda_max_bounds_the_spectrum_of_the_scaled_operator(device):
+    """The smoother's lambda_max (power iteration on the device, 30 steps): a Rayleigh quotient of
+    D^-1 A in the A inner product, so lambda_max <= lambda_1(D^-1 A) (dense eigenvalues,
+    scipy.linalg.eigh(A, D)), and within the Chebyshev interval's 10 % margin of it (1.1 lambda_max
+    must cover lambda_1, or the cycle loses its positive definiteness)."""
+    from scipy.linalg import eigh
+    fe = fe_of(16, 8, device)
+    M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, device, coarsest_nodes=20)
+    assert len(M.levels) == 3
+    for L in M.levels:
+        A = L.host.toarray()
+        D = np.zeros_like(A)
+        for i in range(L.n):
+            D[6 * i:6 * i + 6, 6 * i:6 * i + 6] = A[6 * i:6 * i + 6, 6 * i:6 * i + 6]
+        lam1 = eigh(A, D, eigvals_only=True)[-1]
+        assert lam1 / 1.1 <= L.lam_max <= lam1 * (1 + 1e-12)

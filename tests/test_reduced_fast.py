@@ -148,9 +148,11 @@ def test_free_hub_conserves_angular_momentum_to_second_order():
 def test_coupled_reduced_run_equals_the_regression_reference():
     """The coupled reduced regression run (tests/regression: leo-reduced, 6 x 3 mesh, 4 modes, 40 steps) with
     the dense step against the stored results of StructuralStepper (test_regression runs that case with
-    the reference stepper): the same Newton iterations, every array within 1e-12 relative of its largest
-    value but the linear momentum, which is zero for the exact solution and round-off of ~5e-10 N s in both
-    runs (there within 1e-12 of the momentum scale m |w| L)."""
+    the reference stepper): the same Newton iterations, every array within test_regression's RTOL of its
+    largest value plus its ATOL (the round-off of another NumPy / SciPy build: that test's docstring) but
+    the linear momentum, which is zero for the exact solution and round-off of ~5e-10 N s in both runs
+    (there within RTOL of the momentum scale m |w| L)."""
+    from test_regression import ATOL, RTOL
     import sys
     from pathlib import Path
     here = Path(__file__).resolve().parent / "regression"
@@ -170,4 +172,4 @@ def test_coupled_reduced_run_equals_the_regression_reference():
             assert np.array_equal(a, b), k
             continue
         scale = scale_p if k == "linear_momentum" else max(float(np.abs(b).max()) if b.size else 0.0, 1e-300)
-        assert float(np.abs(a - b).max(initial=0.0)) <= 1e-12 * scale, k
+        assert float(np.abs(a - b).max(initial=0.0)) <= RTOL * scale + ATOL, k

@@ -93,6 +93,9 @@ def test_initial_state_equals_direct(two):
     assert np.abs(sk0.wd - sd.wd).max() <= 1e-10 * a_T / max(1.0, max(m.length for m in st.meshes))
     log = sk.select(st)[0].log
     assert log and all(kind == "cg" and res <= sk.STATIC_RTOL for kind, _, _, res in log)
+    # the thermal initial rate C V0 = -F0 by Jacobi-PCG (linalg.jacobi_pcg, to 1e-13 of the residual;
+    # cond(D^-1 C) = O(10)) against SuperLU: 1e-11 of max|V0|
+    assert np.abs(sk0.V - sd.V).max() <= 1e-11 * np.abs(sd.V).max()
 
 
 def test_coupled_run_equals_direct():

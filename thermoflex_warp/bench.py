@@ -132,34 +132,33 @@ def _split(total, steps):
 
 def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
     """A coupled step (after one warm-up step: factorisations, kernel loads), split by the timers.
-    With ``profile`` (a directory), the timed steps also run under cProfile, written there as
-    ``step-<nx>x<ny>-<full|reduced>.prof`` and as the 30 largest own times in a ``.txt``."""
+    With ``profile`` (a directory), the setup, the warm-up step and the timed steps run under
+    cProfile, written there as ``setup-``, ``warmup-`` and ``step-<nx>x<ny>-<full|reduced>.prof``,
+    each with the 30 largest own times in a ``.txt`` (written as each phase ends)."""
     from .simulation import Simulation
     case = _case(nx, ny, modes, linear_solver)
     kind = "reduced" if modes else "full"
     label = f"{nx}x{ny} {kind}"
     t0 = time.perf_counter()
+    prof = _profiler(profile)
     sim = Simulation(case, device=device)
     sim.state                         # the initial state (equilibrium, accelerations) is part of the setup
     setup = time.perf_counter() - t0
     _stage(f"{label}: setup {setup:.1f} s")
+    _write_profile(prof, profile, f"setup-{nx}x{ny}-{kind}")
+    prof = _profiler(profile)
     t0 = time.perf_counter()
     sim.step()
     _stage(f"{label}: warm-up step {time.perf_counter() - t0:.1f} s")
+    _write_profile(prof, profile, f"warmup-{nx}x{ny}-{kind}")
     timing.enable(device)
-    prof = None
-    if profile is not None:
-        import cProfile
-        prof = cProfile.Profile()
-        prof.enable()
+    prof = _profiler(profile)
     t0 = time.perf_counter()
     for _ in range(steps):
         sim.step()
     out = _split((time.perf_counter() - t0) / steps, steps)
     timing.disable()
-    if prof is not None:
-        prof.disable()
-        _write_profile(prof, profile, f"step-{nx}x{ny}-{kind}")
+    _write_profile(prof, profile, f"step-{nx}x{ny}-{kind}")
     out["setup_s"] = setup
     out["passes"] = sim.solver.passes
     if linear_solver == "krylov":
@@ -220,15 +219,30 @@ def _stage(text):
     print(f"[bench] {text}", file=sys.stderr, flush=True)
 
 
+def _profiler(directory):
+    """A running cProfile.Profile where ``directory`` is given (None otherwise)."""
+    if directory is None:
+        return None
+    import cProfile
+    prof = cProfile.Profile()
+    prof.enable()
+    return prof
+
+
 def _write_profile(prof, directory, name):
+    """Stop ``prof`` and write it to ``directory``/``name``.prof and .txt (nothing if prof is None)."""
     import io
     import pstats
     from pathlib import Path
+    if prof is None:
+        return
+    prof.disable()
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     prof.dump_stats(str(d / f"{name}.prof"))
     text = io.StringIO()
     pstats.Stats(prof, stream=text).sort_stats("tottime").print_stats(30)
+    pstats.Stats(prof, stream=text).sort_stats("cumulative").print_stats(40)
     (d / f"{name}.txt").write_text(text.getvalue())
 
 
@@ -301,7 +315,7 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
     the thermal steps up to ``step_limit``; scikit-fem up to ``skfem_limit``.  With ``output`` (a
     path) the rows so far are written there as JSON after each mesh (atomically), so a run that is
     killed keeps what it measured; with ``profile`` (a directory) the timed coupled steps are
-    profiled there (cProfile)."""
+    profiled there (cProfile), each with its setup and warm-up step."""
     device = resolve_device(device)
     cuda = device.startswith("cuda")
     ladder = sizes or (QUICK if quick else (GPU_LADDER if cuda else CPU_LADDER))

@@ -221,7 +221,8 @@ class Model:
             if self.thermal is None:
                 return State(t=0.0, step=0, **mech)
             F0, _ = self.thermal.residual_tangent(T, fluxes)
-            V = self.thermal_scheme.initial_rate(self.thermal.C, F0)
+            V = self.thermal_scheme.initial_rate(self.thermal.C, F0,
+                                                 iterative=self.case.solver.linear_solver == "krylov")
             return State(t=0.0, step=0, T=T, V=V, **mech)
 
     def sync_drives(self, state: State):

@@ -12,6 +12,7 @@ factor this way (a zero pivot, or a test solve whose backward error exceeds 1e-8
 default is used instead.
 """
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 SYMMETRIC = dict(permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
@@ -34,6 +35,35 @@ def factorize(A, check=True):
     except RuntimeError:
         pass
     return spla.splu(A)
+
+
+def jacobi_pcg(A, b, rtol=1e-13, maxiter=500):
+    """x = A^-1 b for a symmetric positive definite, mass-like A (a capacity matrix: its condition
+    number after Jacobi scaling is O(10), independent of the mesh) by Jacobi-preconditioned CG on
+    the host, to ||b - A x||_2 <= rtol ||b||_2.  Returns (x, converged): no factorisation, so a
+    1e6-dof capacity matrix costs a few dozen matrix-vector products instead of SuperLU's fill."""
+    A = sp.csr_matrix(A)
+    b = np.asarray(b, dtype=float)
+    dinv = 1.0 / A.diagonal()
+    x = np.zeros_like(b)
+    r = b.copy()
+    bnorm = np.linalg.norm(b)
+    if bnorm == 0.0:
+        return x, True
+    z = dinv * r
+    p = z.copy()
+    rz = r @ z
+    for _ in range(maxiter):
+        q = A @ p
+        alpha = rz / (p @ q)
+        x += alpha * p
+        r -= alpha * q
+        if np.linalg.norm(r) <= rtol * bnorm:
+            return x, True
+        z = dinv * r
+        rz, rz_old = r @ z, rz
+        p = z + (rz / rz_old) * p
+    return x, False
 
 
 def solve(A, b):

@@ -26,7 +26,8 @@ symmetric positive definite, so it preconditions CG.  Coarsest grid: a dense inv
 stored as a dense BSR matrix and applied by ``bsr_mv`` on the device, up to 1800 dofs; above,
 SuperLU on the host once a cycle.
 
-Setup (block inverses, lambda_max, the coarsest inverse) runs on the host; the cycle and the CG
+Setup (block inverses, the coarsest inverse) runs on the host, lambda_max by power iteration on the
+device; the cycle and the CG
 are Warp operations on ``device`` ("cpu" or "cuda:0", the same code).
 """
 from dataclasses import replace
@@ -203,15 +204,20 @@ def _diag_bsr(blocks: np.ndarray, device) -> wps.BsrMatrix:
     return wps.bsr_diag(wp.array(np.ascontiguousarray(blocks), dtype=mat66d, device=device))
 
 
-def _lambda_max(A: sp.spmatrix, Dinv: np.ndarray, iterations=30, seed=0) -> float:
-    """Largest eigenvalue of D^-1 A by power iteration in the A-norm (host, setup only)."""
-    n = Dinv.shape[0]
-    x = np.random.default_rng(seed).standard_normal(6 * n)
+def _lambda_max(A: wps.BsrMatrix, Dinv: wps.BsrMatrix, iterations=30, seed=0) -> float:
+    """Largest eigenvalue of D^-1 A by power iteration in the A-norm, on A's device (setup only:
+    3 ``bsr_mv`` an iteration; on the host these were 20 s of the 580x290 setup on an H200 host)."""
+    n, device = A.nrow, A.device
+    x = wp.array(np.random.default_rng(seed).standard_normal((n, 6)), dtype=vec6d, device=device)
+    t, y, Ay = (wp.zeros_like(x) for _ in range(3))
     lam = 0.0
     for _ in range(iterations):
-        y = np.einsum("nij,nj->ni", Dinv, (A @ x).reshape(n, 6)).ravel()
-        lam = float(x @ (A @ y)) / float(x @ (A @ x))      # Rayleigh quotient in the A inner product
-        x = y / np.linalg.norm(y)
+        wps.bsr_mv(A, x, t, alpha=1.0, beta=0.0)                     # t = A x
+        wps.bsr_mv(Dinv, t, y, alpha=1.0, beta=0.0)                  # y = D^-1 A x
+        wps.bsr_mv(A, y, Ay, alpha=1.0, beta=0.0)
+        lam = _dot(x, Ay) / _dot(x, t)                     # Rayleigh quotient in the A inner product
+        wp.copy(x, y)
+        km.scale(x, 1.0 / np.sqrt(_dot(y, y)))
     return lam
 
 
@@ -232,7 +238,7 @@ class Level:
             Dinv = np.zeros((self.n, 6, 6))
             Dinv[:, np.arange(6), np.arange(6)] = (1.0 / Ah.diagonal()).reshape(-1, 6)
         self.Dinv = _diag_bsr(Dinv, device)
-        self.lam_max = _lambda_max(Ah, Dinv)
+        self.lam_max = _lambda_max(A, self.Dinv)
         self.P = self.R = None                              # from the coarser level to this one
         z = lambda: wp.zeros(self.n, dtype=vec6d, device=device)
         self.b, self.x, self.r, self.d = z(), z(), z(), z()

@@ -47,8 +47,14 @@ class FirstOrderAlpha:
     def gamma(self) -> float:
         return 0.5 + self.alpha_m - self.alpha_f
 
-    def initial_rate(self, C, F0) -> np.ndarray:
-        """Consistent initial rate: C V_0 = -F(T_0, t_0)."""
+    def initial_rate(self, C, F0, iterative=False) -> np.ndarray:
+        """Consistent initial rate: C V_0 = -F(T_0, t_0).  ``iterative`` (``linear_solver =
+        "krylov"``): by Jacobi-PCG to round-off (linalg.jacobi_pcg; SuperLU if it does not
+        converge), not by SuperLU (24 s of the 580x290 setup on an H200 host)."""
+        if iterative:
+            V, ok = linalg.jacobi_pcg(C, -F0)
+            if ok:
+                return V
         return linalg.solve(C, -F0)
 
     def step(self, T, V, t, dt, C, residual, scale, tol=1e-8, max_iter=30, step_index=None, cache=None,
