@@ -12,6 +12,8 @@ from thermoflex_warp.fe import multigrid as mg
 from thermoflex_warp.fe.mesh import PlateMesh
 from thermoflex_warp.fe.plate import PlateFE, bfs_value
 
+from conftest import requires_cuda
+
 
 def fe_of(nx, ny, device="cpu", support=None):
     over = {"plate.0.mesh": [nx, ny]}
@@ -280,3 +282,26 @@ def test_lambda_max_bounds_the_spectrum_of_the_scaled_operator(device):
             D[6 * i:6 * i + 6, 6 * i:6 * i + 6] = A[6 * i:6 * i + 6, 6 * i:6 * i + 6]
         lam1 = eigh(A, D, eigvals_only=True)[-1]
         assert lam1 / 1.1 <= L.lam_max <= lam1 * (1 + 1e-12)
+
+
+@requires_cuda
+def test_cycle_as_a_cuda_graph_equals_the_launches(monkeypatch):
+    """On CUDA the V-cycle is captured once as a graph (Multigrid.apply): the same kernels on the same
+    arrays, so z = M^-1 r equals the plain launches' to round-off (1e-14 of max|z|), and the graph is
+    replayed (captured, not fallen back) on every later apply, also for another right-hand side."""
+    fe = fe_of(32, 16, "cuda:0")
+    f = _load(fe)
+    rng = np.random.default_rng(1)
+    for b_host in (f.reshape(-1, 6), rng.standard_normal((fe.mesh.n_nodes, 6))):
+        b_host = np.where(mg.fixed_mask(fe.mesh, fe.root_inplane), 0.0, b_host)
+        out = []
+        for graphs in (False, True):
+            monkeypatch.setattr(mg, "GRAPHS", graphs)
+            M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, "cuda:0", odd="coarsen")
+            r = wp.array(b_host, dtype=mg.vec6d, device="cuda:0")
+            z = wp.zeros_like(r)
+            M.apply(r, z)
+            M.apply(r, z)                           # the second apply replays the captured graph
+            assert bool(M._graph) == graphs
+            out.append(z.numpy())
+        assert np.abs(out[1] - out[0]).max() <= 1e-14 * np.abs(out[0]).max()

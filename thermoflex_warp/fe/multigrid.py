@@ -40,6 +40,9 @@ import warp.sparse as wps
 from . import linalg
 from ..kernels import multigrid as km
 
+#: capture the V-cycle as a CUDA graph on CUDA devices (Multigrid.apply); False: plain launches
+GRAPHS = True
+
 mat66d = km.mat66d
 vec6d = km.vec6d
 
@@ -284,6 +287,7 @@ class Multigrid:
         host CSR if at hand): the Galerkin coarse operators with the kept prolongations, the
         block-Jacobi inverses, lambda_max and the coarsest inverse."""
         device, block = self.device, self.block
+        self._graph = None                                  # the captured cycle belongs to the operators
         self.levels = [Level(self.meshes[0], A, self.fixed[0], device, block, host=host)]
         for k, coarse in enumerate(self.meshes[1:]):
             fine = self.levels[-1]
@@ -381,10 +385,39 @@ class Multigrid:
         self.smooth(L, b, x)
 
     def apply(self, r, z):
-        """z = M^-1 r: one cycle on the finest grid (r, z vec6d arrays of its nodes)."""
+        """z = M^-1 r: one cycle on the finest grid (r, z vec6d arrays of its nodes).  On CUDA with the
+        dense coarsest inverse the cycle is one CUDA graph (captured on first use, replayed between
+        a copy in and a copy out): its ~10 launches a level cost the Python launch overhead once."""
         L = self.levels[0]
         wp.copy(L.b, r)
-        self.cycle(0, L.b, z)
+        graph = self._cycle_graph()
+        if graph is None:
+            self.cycle(0, L.b, z)
+            return
+        wp.capture_launch(graph)
+        wp.copy(z, self._graph_out)
+
+    def _cycle_graph(self):
+        """The captured cycle from ``levels[0].b`` into ``_graph_out`` (None where it does not apply:
+        not CUDA, a host coarsest solve, or a capture that failed, remembered as False)."""
+        g = getattr(self, "_graph", None)
+        if g is not None:
+            return g or None
+        if not (GRAPHS and wp.get_device(self.device).is_cuda and self._coarse_dense):
+            self._graph = False
+            return None
+        L = self.levels[0]
+        self._graph_out = wp.zeros_like(L.b)
+        self.cycle(0, L.b, self._graph_out)               # loads the kernels' modules before the capture
+        try:
+            with wp.ScopedCapture(self.device, force_module_load=False) as cap:
+                self.cycle(0, L.b, self._graph_out)
+            self._graph = cap.graph
+        except Exception as err:                           # e.g. an operation that cannot be captured
+            import warnings
+            warnings.warn(f"multigrid cycle not captured as a CUDA graph ({err}); plain launches")
+            self._graph = False
+        return self._graph or None
 
 
 class BlockJacobi:
