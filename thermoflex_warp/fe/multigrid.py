@@ -390,7 +390,8 @@ class Multigrid:
         a copy in and a copy out): its ~10 launches a level cost the Python launch overhead once."""
         L = self.levels[0]
         wp.copy(L.b, r)
-        graph = self._cycle_graph()
+        # inside someone else's capture (warp.optim.linear.cg's graph) the launches join that graph
+        graph = None if wp.get_device(self.device).is_capturing else self._cycle_graph()
         if graph is None:
             self.cycle(0, L.b, z)
             return
