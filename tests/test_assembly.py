@@ -85,3 +85,26 @@ def test_pattern_stack_combines_like_the_sum_of_its_matrices():
         ref = sum(ck * m for ck, m in zip(c, mats)).toarray()
         scale = max(abs(ck) * abs(m).max() for ck, m in zip(c, mats))
         assert np.abs(st.combine(c).toarray() - ref).max() <= 1e-15 * len(mats) * scale
+
+
+def test_free_dof_geometric_stiffness_is_the_sliced_matrix():
+    """PlateFE.geometric_stiffness(free=True) takes the free-dof entries out of the assembled values by
+    a precomputed map instead of slicing the full matrix: the definition is Kg[free][:, free], so
+    values, column indices and row pointers must be the same arrays exactly (no arithmetic), for
+    every root support (its free dofs) and an element-varying N."""
+    from dataclasses import replace
+    from thermoflex_warp import load_case
+    from thermoflex_warp.fe.plate import PlateFE
+    case = load_case("aluminium-plate")
+    rng = np.random.default_rng(3)
+    frees = set()
+    for inplane in ("clamped", "sliding", "determinate"):
+        fe = PlateFE(PlateMesh(1.0, 0.5, 6, 3), replace(case.plates[0], root_inplane=inplane), case.section_of(0))
+        frees.add(fe.free.size)
+        N = rng.normal(size=(fe.mesh.n_elements, fe.nq, 3))
+        full = fe.reduce(fe.geometric_stiffness(N))
+        got = fe.geometric_stiffness(N, free=True)
+        assert got.shape == full.shape == (fe.free.size, fe.free.size)
+        assert np.array_equal(got.indptr, full.indptr) and np.array_equal(got.indices, full.indices)
+        assert np.array_equal(got.data, full.data)
+    assert len(frees) == 3

@@ -19,6 +19,7 @@ from .assembly import FixedPattern
 from ..kernels import plate as kp
 from .mesh import PlateMesh, gauss_square
 from ..laminate import Section, StackThermal
+from ..timing import timed
 
 #: direction (plate axes, 0 = x, 1 = y, 2 = z) of each of the six nodal dofs
 DOF_DIRECTION = np.array([2, 2, 2, 2, 0, 1])
@@ -146,10 +147,24 @@ class PlateFE:
         """Restrict a full-dof matrix to the free dofs."""
         return A[self.free][:, self.free]
 
-    def geometric_stiffness(self, N, element_constant=False) -> sp.csr_matrix:
+    def _free_take(self):
+        """(positions, indices, indptr): the free-dof matrix of any matrix on the element pattern
+        (self.pattern) is ``csr((values[positions], indices, indptr))``, entry for entry what
+        :meth:`reduce` gives (built once, by reducing a matrix whose values are their positions)."""
+        if getattr(self, "_take", None) is None:
+            pat = self.pattern
+            marker = sp.csr_matrix((np.arange(1, pat.nnz + 1, dtype=float), pat.indices.copy(), pat.indptr.copy()),
+                                   shape=(self.n, self.n))
+            R = self.reduce(marker)
+            self._take = (R.data.astype(np.int64) - 1, R.indices.copy(), R.indptr.copy())
+        return self._take
+
+    def geometric_stiffness(self, N, element_constant=False, free=False) -> sp.csr_matrix:
         """Kg for stress resultants N (device or host array (ne, nq, 3) [N/m]).  With
         ``element_constant`` (N the same at every point of an element, as membrane_resultants gives)
-        each element is Nx G0 + Ny G1 + Nxy G2 from the three unit matrices, integrated once."""
+        each element is Nx G0 + Ny G1 + Nxy G2 from the three unit matrices, integrated once.
+        ``free``: the free-dof matrix (``reduce(Kg)``, by one take of the assembled values instead
+        of slicing the full matrix: 0.7 s a call at 580x290 on an H200 host)."""
         if not isinstance(N, wp.array):
             N = wp.array(np.ascontiguousarray(N, dtype=np.float64), dtype=wp.float64, device=self.device)
         if element_constant:
@@ -158,6 +173,12 @@ class PlateFE:
             kp.launch_geometric_constant(N, self._G, self._Kg, self.device)
         else:
             kp.launch_geometric(self.qp, self.qw, N, self.props, self._Kg, self.device)
+        if free:
+            pos, indices, indptr = self._free_take()
+            with timed("assembly"):
+                data = self.pattern.matrix_values(self._Kg).numpy()[pos]
+            nf = self.free.size
+            return sp.csr_matrix((data, indices.copy(), indptr.copy()), shape=(nf, nf))
         return self.pattern.matrix(self._Kg)
 
     def thermal_load(self, T: np.ndarray) -> np.ndarray:

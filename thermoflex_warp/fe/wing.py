@@ -184,8 +184,9 @@ class WingFE:
         parts = [p.membrane_resultants(Uk, thermal).numpy() for p, Uk in zip(self.panels, self.panel_values(U))]
         return wp.array(np.concatenate(parts), dtype=wp.float64, device=self.device)
 
-    def geometric_stiffness(self, N, element_constant=False) -> sp.csr_matrix:
-        """Kg (wing dofs) of the resultants N (n_elements of all panels, nq, 3), panel by panel."""
+    def geometric_stiffness(self, N, element_constant=False, free=False) -> sp.csr_matrix:
+        """Kg (wing dofs) of the resultants N (n_elements of all panels, nq, 3), panel by panel
+        (``free``: PlateFE's flag; the wing's dofs are its free dofs already)."""
         N = N.numpy() if isinstance(N, wp.array) else np.asarray(N)
         off = self._elem_off
         return self.scatter_matrix([p.geometric_stiffness(np.ascontiguousarray(N[off[k]:off[k + 1]]), element_constant)

@@ -75,7 +75,7 @@ class PlateStiffening:
             Kgs = []
             for N in self.unit_N:
                 Np = wp.array(np.repeat(N[:, None, :], fe.nq, axis=1), dtype=wp.float64, device=fe.device)
-                Kgs.append(fe.reduce(fe.geometric_stiffness(Np, element_constant=True)).tocsr())
+                Kgs.append(fe.geometric_stiffness(Np, element_constant=True, free=True).tocsr())
             self._unit = PatternStack(Kgs)
         return self._unit
 
@@ -95,7 +95,7 @@ class PlateStiffening:
         N = self._membrane_resultants(Fm, thermal)
         if N is None:
             return sp.csr_matrix((self.body.nf, self.body.nf))
-        return fe.reduce(fe.geometric_stiffness(N, element_constant=True)).tocsr()
+        return fe.geometric_stiffness(N, element_constant=True, free=True).tocsr()
 
     def coefficients(self, a_P, wd_P, w_P):
         W = skew_square(w_P)
