@@ -311,7 +311,8 @@ def fit_exponent(rows, key, lo=1e4, hi=1.1e6):
 def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=None, steps=5, modes=20,
           parts=PARTS, full_limit=None, output=None, profile=None):
     """The table's rows (one per mesh).  ``parts`` picks the measurements (PARTS); the full-model
-    coupled step runs up to ``full_limit`` structural dofs, the reduced one (``modes`` per plate) and
+    coupled step runs up to ``full_limit`` structural dofs (the multigrid and modes parts too where
+    it is given; else to 1.1e6 on CUDA), the reduced one (``modes`` per plate) and
     the thermal steps up to ``step_limit``; scikit-fem up to ``skfem_limit``.  With ``output`` (a
     path) the rows so far are written there as JSON after each mesh (atomically), so a run that is
     killed keeps what it measured; with ``profile`` (a directory) the timed coupled steps are
@@ -320,6 +321,9 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
     cuda = device.startswith("cuda")
     ladder = sizes or (QUICK if quick else (GPU_LADDER if cuda else CPU_LADDER))
     step_limit = step_limit or (2e4 if quick else (1.1e6 if cuda else 5e4))
+    # the multigrid and modes parts run the device solvers whose point is the largest mesh: on CUDA up
+    # to 1.1e6 dofs unless --full-limit is given (the direct full-model step stops at 2.1e5)
+    mg_limit = full_limit or (2e4 if quick else (1.1e6 if cuda else 5e4))
     full_limit = full_limit or (2e4 if quick else (2.1e5 if cuda else 5e4))
     skfem_limit = skfem_limit or (2e4 if quick else 1.1e6)
     solver = "krylov" if cuda else "direct"
@@ -368,9 +372,9 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
             if "reduced" in parts and row["dofs"] <= step_limit:
                 st = _step_timing(nx, ny, device, modes, steps, solver, profile)
                 row.update({f"{k}_reduced": v for k, v in st.items()})
-            if "multigrid" in parts and row["dofs"] <= full_limit:
+            if "multigrid" in parts and row["dofs"] <= mg_limit:
                 row.update(_multigrid_timing(nx, ny, device, steps))
-            if "modes" in parts and row["dofs"] <= full_limit:
+            if "modes" in parts and row["dofs"] <= mg_limit:
                 row.update(_modes_timing(mesh, plate, mat, device, modes))
             row["peak_mem_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
             row["peak_gpu_mem_mb"] = (wp.get_mempool_used_mem_high(device) / 2 ** 20

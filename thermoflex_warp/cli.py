@@ -94,9 +94,11 @@ def build_parser():
     bn.add_argument("--output", "-o", default=None, metavar="FILE",
                     help="also write the rows as JSON to FILE after each mesh (kept if the run is killed)")
     bn.add_argument("--full-limit", type=float, default=None, metavar="DOFS",
-                    help="largest mesh (structural dofs) for the full-model step (default 2.1e5 on CUDA, 5e4 on CPU)")
+                    help="largest mesh (structural dofs) for the full-model step (default 2.1e5 on CUDA, 5e4 on CPU) "
+                         "and, where given, for the multigrid and modes parts (default 1.1e6 on CUDA)")
     bn.add_argument("--profile", default=None, metavar="DIR",
-                    help="also profile the timed coupled steps (cProfile: DIR/step-<mesh>-<model>.prof and .txt)")
+                    help="also profile the setup, warm-up and timed coupled steps (cProfile: "
+                         "DIR/{setup,warmup,step}-<mesh>-<model>.prof and .txt)")
     sub.add_parser("cases", help="list the bundled cases")
     return ap
 
