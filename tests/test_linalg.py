@@ -80,3 +80,27 @@ def test_lowest_eigenpairs_dense_and_shift_invert_agree():
         np.testing.assert_allclose(np.abs(np.sum(V * (M @ V_d), axis=0)), 1.0, atol=1e-8)
         np.testing.assert_allclose(linalg.lowest_eigenpairs(K, M, 5, shift=shift, vectors=False), lam_d, rtol=1e-10)
     np.testing.assert_allclose(linalg.lowest_eigenpairs(K, M, 5, vectors=False, dense=True), lam_d, rtol=1e-14)
+
+
+def test_jacobi_pcg_solves_a_capacity_matrix_and_reports_breakdowns():
+    """linalg.jacobi_pcg on a bilinear-quad capacity (mass) matrix with badly scaled dofs (a second
+    dof per node 1e-6 of the first, as T1 beside T0): cond(A) ~ 1e13 but cond(D^-1 A) = O(10), so it
+    stops in a few dozen iterations with the A-norm error within cond(D^-1 A) rtol of SuperLU's
+    (asked 1e-11 of max|x|); an indefinite matrix (p . A p <= 0) and a zero diagonal return
+    converged = False (the caller falls back to SuperLU)."""
+    from thermoflex_warp.fe.mesh import PlateMesh
+    mesh = PlateMesh(1.0, 0.5, 12, 6)
+    rng = np.random.default_rng(2)
+    n = mesh.n_nodes
+    Me = np.array([[4, 2, 1, 2], [2, 4, 2, 1], [1, 2, 4, 2], [2, 1, 2, 4]]) / 36.0 * mesh.a * mesh.b
+    conn = mesh.connectivity
+    rows = np.repeat(conn, 4, axis=1).ravel()
+    cols = np.tile(conn, (1, 4)).ravel()
+    M1 = sp.coo_matrix((np.tile(Me.ravel(), conn.shape[0]), (rows, cols)), shape=(n, n)).tocsr()
+    A = sp.block_diag([M1, 1e-6 * M1]).tocsr()
+    b = rng.standard_normal(2 * n)
+    x, ok = linalg.jacobi_pcg(A, b)
+    ref = spla.spsolve(A.tocsc(), b)
+    assert ok and np.abs(x - ref).max() <= 1e-11 * np.abs(ref).max()
+    assert not linalg.jacobi_pcg(sp.csr_matrix([[1.0, 2.0], [2.0, 1.0]]), np.array([1.0, -1.0]))[1]   # eigenvalues 3, -1
+    assert not linalg.jacobi_pcg(sp.diags([1.0, 0.0, 2.0]).tocsr(), np.ones(3))[1]

@@ -286,22 +286,26 @@ def test_lambda_max_bounds_the_spectrum_of_the_scaled_operator(device):
 
 @requires_cuda
 def test_cycle_as_a_cuda_graph_equals_the_launches(monkeypatch):
-    """On CUDA the V-cycle is captured once as a graph (Multigrid.apply): the same kernels on the same
-    arrays, so z = M^-1 r equals the plain launches' to round-off (1e-14 of max|z|), and the graph is
-    replayed (captured, not fallen back) on every later apply, also for another right-hand side."""
+    """On CUDA the V-cycle is captured once as a graph (Multigrid.apply) and replayed for every later
+    right-hand side: the same kernels with the same launch dimensions on the same arrays and no
+    atomics (bsr_mv sums each row in a fixed order), so z = M^-1 r equals the plain launches' bit for
+    bit, for the right-hand side of the capture and for two others on the same hierarchy."""
     fe = fe_of(32, 16, "cuda:0")
-    f = _load(fe)
     rng = np.random.default_rng(1)
-    for b_host in (f.reshape(-1, 6), rng.standard_normal((fe.mesh.n_nodes, 6))):
-        b_host = np.where(mg.fixed_mask(fe.mesh, fe.root_inplane), 0.0, b_host)
-        out = []
-        for graphs in (False, True):
-            monkeypatch.setattr(mg, "GRAPHS", graphs)
-            M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, "cuda:0", odd="coarsen")
-            r = wp.array(b_host, dtype=mg.vec6d, device="cuda:0")
+    fixed = mg.fixed_mask(fe.mesh, fe.root_inplane)
+    rhs = [np.where(fixed, 0.0, b) for b in (_load(fe).reshape(-1, 6), rng.standard_normal((fe.mesh.n_nodes, 6)),
+                                            rng.standard_normal((fe.mesh.n_nodes, 6)))]
+    out = {}
+    for graphs in (False, True):
+        monkeypatch.setattr(mg, "GRAPHS", graphs)
+        M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, "cuda:0", odd="coarsen")
+        out[graphs] = []
+        for b in rhs:
+            r = wp.array(b, dtype=mg.vec6d, device="cuda:0")
             z = wp.zeros_like(r)
             M.apply(r, z)
-            M.apply(r, z)                           # the second apply replays the captured graph
-            assert bool(M._graph) == graphs
-            out.append(z.numpy())
-        assert np.abs(out[1] - out[0]).max() <= 1e-14 * np.abs(out[0]).max()
+            out[graphs].append(z.numpy())
+        assert bool(M._graph) == graphs
+    for plain, graph in zip(out[False], out[True]):
+        assert np.array_equal(plain, graph)
+    assert not np.array_equal(out[True][1], out[True][2])

@@ -149,7 +149,7 @@ def test_coupled_reduced_run_equals_the_regression_reference():
     """The coupled reduced regression run (tests/regression: leo-reduced, 6 x 3 mesh, 4 modes, 40 steps) with
     the dense step against the stored results of StructuralStepper (test_regression runs that case with
     the reference stepper): the same Newton iterations, every array within test_regression's RTOL of its
-    largest value plus its ATOL (the round-off of another NumPy / SciPy build: that test's docstring) but
+    largest value plus its floor ATOL (the round-off of another NumPy / SciPy build: that test's docstring) but
     the linear momentum, which is zero for the exact solution and round-off of ~5e-10 N s in both runs
     (there within RTOL of the momentum scale m |w| L)."""
     from test_regression import ATOL, RTOL
@@ -172,4 +172,4 @@ def test_coupled_reduced_run_equals_the_regression_reference():
             assert np.array_equal(a, b), k
             continue
         scale = scale_p if k == "linear_momentum" else max(float(np.abs(b).max()) if b.size else 0.0, 1e-300)
-        assert float(np.abs(a - b).max(initial=0.0)) <= RTOL * scale + ATOL, k
+        assert float(np.abs(a - b).max(initial=0.0)) <= RTOL * scale + ATOL.get(k, 0.0), k

@@ -14,11 +14,14 @@ and checkpointed runs that were stopped and resumed.  Moving code must not chang
 operation's order, but the libraries beneath it may: another NumPy / SciPy build (SuperLU's
 ordering, BLAS's summation order) perturbs each linear solve by ~eps cond(A) relative, the condition number of
 a stiff plate beside its rigid border amplifying the 1e-16 of float64: each array must equal its
-reference to RTOL = 1e-9 of its largest value, plus ATOL = 1e-12 in its SI unit for arrays that
-are themselves round-off (a free-floating satellite's linear momentum, ~1e-9 N s; an attitude
-error of 1e-6 deg).  A fresh install on 2026-12-21 (NumPy 2.4.6, SciPy 1.17.1; Warp
-1.19.0 and 1.20.1 alike) moved them by at most 1.3e-8 of such a round-off array's own largest value and
-2.8e-11 of a real one's.  A real change of the physics or of the iteration sequence moves them
+reference to RTOL = 1e-9 of its largest value, plus an absolute floor (ATOL) for the two arrays
+that are themselves round-off: a free-floating satellite's linear momentum (~1e-9 N s, zero for
+the exact solution): eps times the momentum scale m |w| L (<= 20 N s for the bundled cases) is
+4.4e-15 N s a step, floor 1e-14 N s; the attitude error of a held attitude (~1e-6 deg): an
+angle from a rotation matrix of O(1) entries to eps a step over <= 1000 steps is 2.2e-13 rad,
+floor 1.3e-11 deg.  A fresh install on 2026-12-21 (NumPy 2.4.6, SciPy 1.17.1; Warp
+1.19.0 and 1.20.1 alike) moved them by at most 1.0e-14 deg and 1.4e-17 N s in those two arrays (1.3e-8 and
+2e-8 of their own largest values) and 2.8e-11 relative in every other array.  A real change of the physics or of the iteration sequence moves them
 by far more (the default Newton tolerance, `[solver] tolerance`, is 1e-8).  Integer arrays (Newton
 iterations) must be equal.
 """
@@ -34,7 +37,8 @@ sys.path.insert(0, str(HERE))
 from runs import RESUMED, RUNS, run  # noqa: E402
 
 RTOL = 1e-9
-ATOL = 1e-12
+#: absolute floors [the array's unit] of the round-off arrays (derived in the docstring)
+ATOL = {"linear_momentum": 1e-14, "attitude_error_deg": 1.3e-11}
 #: result arrays added after the references were written (new outputs; the old arrays must not change)
 ADDED = {"root_force", "root_moment", "cell_pointing_error_deg"}        # issue 17 item 4
 
@@ -59,4 +63,4 @@ def test_results_equal_the_reference(name, tmp_path, monkeypatch):
             assert np.array_equal(a, b), k
         else:
             scale = max(float(np.max(np.abs(b))) if b.size else 0.0, 1e-300)
-            assert float(np.max(np.abs(a - b), initial=0.0)) <= RTOL * scale + ATOL, k
+            assert float(np.max(np.abs(a - b), initial=0.0)) <= RTOL * scale + ATOL.get(k, 0.0), k

@@ -160,6 +160,8 @@ def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
     timing.disable()
     _write_profile(prof, profile, f"step-{nx}x{ny}-{kind}")
     out["setup_s"] = setup
+    if profile is not None:
+        out["profiled"] = True        # setup_s and step_s then include cProfile's overhead
     out["passes"] = sim.solver.passes
     if linear_solver == "krylov":
         out["cg_iterations"] = sim.solver.thermal.last_cg_iterations
@@ -230,7 +232,8 @@ def _profiler(directory):
 
 
 def _write_profile(prof, directory, name):
-    """Stop ``prof`` and write it to ``directory``/``name``.prof and .txt (nothing if prof is None)."""
+    """Stop ``prof`` and write it to ``directory``/``name``.prof and .txt (the 30 largest own times,
+    then the 40 largest cumulative ones); nothing if prof is None."""
     import io
     import pstats
     from pathlib import Path

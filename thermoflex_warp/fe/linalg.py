@@ -39,29 +39,40 @@ def factorize(A, check=True):
 
 def jacobi_pcg(A, b, rtol=1e-13, maxiter=500):
     """x = A^-1 b for a symmetric positive definite, mass-like A (a capacity matrix: its condition
-    number after Jacobi scaling is O(10), independent of the mesh) by Jacobi-preconditioned CG on
-    the host, to ||b - A x||_2 <= rtol ||b||_2.  Returns (x, converged): no factorisation, so a
-    1e6-dof capacity matrix costs a few dozen matrix-vector products instead of SuperLU's fill."""
+    number after Jacobi scaling is O(10), independent of the mesh, while cond(A) itself can be large:
+    4.3e7 for the leo-solar-array T0 / T1 capacity at 4x2) by Jacobi-preconditioned CG on the host.  Stops when
+    the preconditioned residual sqrt(r . D^-1 r) <= rtol sqrt(b . D^-1 b): the relative error is then
+    within cond(D^-1 A) rtol in the A-norm.  Returns (x, converged); not converged on a breakdown
+    (p . A p <= 0, a non-finite value) or after ``maxiter``.  No factorisation: a 1e6-dof capacity
+    matrix costs a few dozen matrix-vector products instead of SuperLU's fill."""
     A = sp.csr_matrix(A)
     b = np.asarray(b, dtype=float)
-    dinv = 1.0 / A.diagonal()
+    d = A.diagonal()
     x = np.zeros_like(b)
-    r = b.copy()
-    bnorm = np.linalg.norm(b)
-    if bnorm == 0.0:
+    if not np.all(np.isfinite(d) & (d > 0.0)):          # not a positive definite diagonal: no Jacobi
+        return x, False
+    if not np.any(b):
         return x, True
+    dinv = 1.0 / d
+    r = b.copy()
     z = dinv * r
     p = z.copy()
     rz = r @ z
+    stop = rtol * np.sqrt(rz)
     for _ in range(maxiter):
         q = A @ p
-        alpha = rz / (p @ q)
+        pq = p @ q
+        if not (np.isfinite(pq) and pq > 0.0):
+            return x, False
+        alpha = rz / pq
         x += alpha * p
         r -= alpha * q
-        if np.linalg.norm(r) <= rtol * bnorm:
-            return x, True
         z = dinv * r
         rz, rz_old = r @ z, rz
+        if not np.isfinite(rz):
+            return x, False
+        if np.sqrt(max(rz, 0.0)) <= stop:
+            return x, True
         p = z + (rz / rz_old) * p
     return x, False
 

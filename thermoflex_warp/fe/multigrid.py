@@ -282,6 +282,15 @@ class Multigrid:
         if K is not None:
             self.set_operator(to_bsr(constrained(K, self.fixed[0].ravel()), device))
 
+    def __copy__(self):
+        """A shallow copy (the grids and prolongations shared) without the captured cycle: a graph
+        records the device addresses of its own levels' arrays, so a copy captures its own."""
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new._graph = None
+        new.__dict__.pop("_graph_out", None)
+        return new
+
     def set_operator(self, A: wps.BsrMatrix, host: sp.spmatrix = None):
         """(Re)build the levels for the fine constrained operator ``A`` (device BSR; ``host`` its
         host CSR if at hand): the Galerkin coarse operators with the kept prolongations, the

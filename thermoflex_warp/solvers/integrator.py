@@ -49,8 +49,8 @@ class FirstOrderAlpha:
 
     def initial_rate(self, C, F0, iterative=False) -> np.ndarray:
         """Consistent initial rate: C V_0 = -F(T_0, t_0).  ``iterative`` (``linear_solver =
-        "krylov"``): by Jacobi-PCG to round-off (linalg.jacobi_pcg; SuperLU if it does not
-        converge), not by SuperLU (24 s of the 580x290 setup on an H200 host)."""
+        "krylov"``): by Jacobi-PCG to 1e-13 in the preconditioned norm (linalg.jacobi_pcg;
+        SuperLU if it does not converge), not by SuperLU (24 s of the 580x290 setup on an H200 host)."""
         if iterative:
             V, ok = linalg.jacobi_pcg(C, -F0)
             if ok:

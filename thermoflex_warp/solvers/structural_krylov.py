@@ -37,7 +37,7 @@ import warp as wp
 
 from ..fe import multigrid as mg
 
-#: the coarsest grid of a structural hierarchy: halve while a grid has more nodes (8x4 -> 4x2)
+#: the coarsest grid of a structural hierarchy: coarsen while a grid has more nodes (8x4 -> 4x2)
 COARSEST_NODES = 20
 #: odd element counts coarsen on non-nested grids (fe/multigrid.mesh_ladder): 580x290 -> 290x145 ->
 #: 145x73 -> ... -> 5x3 (18 MG-PCG iterations, docs/multigrid.md) where the nested ladder stopped at
