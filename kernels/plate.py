@@ -124,16 +124,33 @@ def constant_kernel(
         x = origin[e, 0] + p.a * s
         y = origin[e, 1] + p.b * t
         v, dx, dy, dxx, dyy, dxy = psi_all(s, t, p.a, p.b)
+        # the 24 dofs' generalised strains once a point (strain6 in the j loop cost 24x the work)
+        e0 = vec24d()
+        e1 = vec24d()
+        e2 = vec24d()
+        k0 = vec24d()
+        k1 = vec24d()
+        k2 = vec24d()
+        for j in range(24):
+            ej, kj = strain6(j, dx, dy, dxx, dyy, dxy)
+            e0[j] = ej[0]
+            e1[j] = ej[1]
+            e2[j] = ej[2]
+            k0[j] = kj[0]
+            k1[j] = kj[1]
+            k2[j] = kj[2]
         for i in range(24):
             moments[e, 0, i] = moments[e, 0, i] + w * rh * v[i]
             moments[e, 1, i] = moments[e, 1, i] + w * rh * x * v[i]
             moments[e, 2, i] = moments[e, 2, i] + w * rh * y * v[i]
-            ei, ki = strain6(i, dx, dy, dxx, dyy, dxy)
+            ei = wp.vec3d(e0[i], e1[i], e2[i])
+            ki = wp.vec3d(k0[i], k1[i], k2[i])
             ni = p.A * ei + p.B * ki            # (N, M) of dof i's strain
             mi = p.B * ei + p.D * ki
             for j in range(24):
                 Ms[e, i, j] = Ms[e, i, j] + w * rh * v[i] * v[j]
-                ej, kj = strain6(j, dx, dy, dxx, dyy, dxy)
+                ej = wp.vec3d(e0[j], e1[j], e2[j])
+                kj = wp.vec3d(k0[j], k1[j], k2[j])
                 K[e, i, j] = K[e, i, j] + w * (wp.dot(ej, ni) + wp.dot(kj, mi))
 
 
