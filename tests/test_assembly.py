@@ -108,3 +108,39 @@ def test_free_dof_geometric_stiffness_is_the_sliced_matrix():
         assert np.array_equal(got.indptr, full.indptr) and np.array_equal(got.indices, full.indices)
         assert np.array_equal(got.data, full.data)
     assert len(frees) == 3
+
+
+def test_device_bsr_assembly_equals_the_host_csr(device):
+    """PlateFE.assemble_constant_device: K and Ms as 6 x 6 BSR on the device by one gather each (and
+    PlateThermal's C, K as nf x nf BSR), the CSR gather map permuted into the BSR value order -- the same sums in the same order, so every
+    block equals the host CSR's entries bit for bit (the reference: the host matrix converted to
+    BSR); a second assembly into the same matrix (refresh in place) gives the same."""
+    import scipy.sparse as sp
+    from thermoflex_warp import load_case
+    from thermoflex_warp.fe.multigrid import to_scipy
+    from thermoflex_warp.fe.plate import PlateFE
+    case = load_case("aluminium-plate")
+    fe = PlateFE(PlateMesh(1.0, 0.5, 6, 3), case.plates[0], case.section_of(0), device=device)
+    Kd, Md = fe.assemble_constant_device()
+    for dev_mat, host in ((Kd, fe.K), (Md, fe.Ms)):
+        got = to_scipy(dev_mat)
+        assert got.shape == host.shape and got.nnz == host.nnz
+        diff = (got - host).tocsr()
+        diff.eliminate_zeros()
+        assert diff.nnz == 0
+    th = PlateThermal(fe.mesh, case.plates[0], case.section_of(0), 293.15, device)
+    C, Kt, f = th.assemble_constant()
+    Cd, Ktd, fd = th.assemble_constant_device()
+    for dev_mat, host in ((Cd, C), (Ktd, Kt)):
+        diff = (to_scipy(dev_mat) - host).tocsr()
+        diff.eliminate_zeros()
+        assert to_scipy(dev_mat).nnz == host.nnz and diff.nnz == 0
+    assert np.array_equal(fd.numpy(), f)
+    K2 = fe.pattern.block_gather(6)
+    assert K2 is fe.pattern.block_gather(6)                    # built once
+    # nonsymmetric element matrices: the block layout places (row, column) within each block
+    R = wp.array(np.random.default_rng(4).normal(size=(fe.mesh.n_elements, 24, 24)), dtype=wp.float64, device=device)
+    assert abs(to_scipy(K2.matrix(R)) - fe.pattern.matrix(R)).max() == 0.0
+    ne = fe.mesh.n_elements
+    Ke = wp.zeros((ne, 24, 24), dtype=wp.float64, device=device)
+    assert abs(to_scipy(K2.matrix(Ke, out=Kd))).max() == 0.0   # refreshed in place with zero elements

@@ -353,6 +353,11 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
                 fe = PlateFE(mesh, plate, sec, device=device)
                 th = PlateThermal(mesh, plate, sec, 293.15, device)
                 row["assemble_s"] = _median_time(lambda: (fe.assemble_constant(), th.assemble_constant()), device, 3)
+                # the same operators as device BSR matrices, nothing copied to the host (what a device run
+                # needs; issue 18 item 4): the layouts are built once, outside the timing, as the patterns are
+                fe.pattern.block_gather(6), th.pattern.block_gather(th.nf)
+                row["assemble_device_s"] = _median_time(
+                    lambda: (fe.assemble_constant_device(), th.assemble_constant_device()), device, 3)
                 if "skfem" in parts and row["dofs"] <= skfem_limit:
                     try:
                         sk = skfem_assembly(mesh, plate.thickness, mat)
@@ -394,6 +399,7 @@ def print_table(rows, stream=None):
     import sys
     out = stream or sys.stdout
     cols = [("mesh", "{:>9}"), ("nodes", "{:>8}"), ("dofs", "{:>8}"), ("assemble_s", "{:>10.4f}"),
+            ("assemble_device_s", "{:>10.4f}"),
             ("assemble_skfem_s", "{:>10.4f}"), ("flux_s", "{:>9.2e}"), ("flux_gbps", "{:>7.1f}"),
             ("step_s", "{:>8.4f}"), ("solve_s", "{:>8.4f}"), ("step_s_reduced", "{:>8.4f}"),
             ("thermal_step_direct_s", "{:>8.4f}"), ("thermal_step_krylov_s", "{:>8.4f}"), ("mg_levels", "{:>3d}"),

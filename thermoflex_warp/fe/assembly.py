@@ -59,6 +59,14 @@ class FixedPattern:
         kasm.launch_gather(self._m_offsets, self._m_source, flat, out, self.device)
         return out
 
+    def block_gather(self, block: int = 6) -> "BlockGather":
+        """The pattern as a BSR matrix of ``block`` x ``block`` blocks on the device, assembled from
+        element matrices without a host copy (built once and kept: :class:`BlockGather`)."""
+        cache = self.__dict__.setdefault("_block_gathers", {})
+        if block not in cache:
+            cache[block] = BlockGather(self, block)
+        return cache[block]
+
     def vector_values(self, elem_values: wp.array, out: wp.array = None) -> wp.array:
         """Assembled dof vector (device array; ``out`` if given) from element vectors (ne*nd values)."""
         flat = elem_values.reshape((self.n_elements * self.nd,))
@@ -89,6 +97,58 @@ class FixedPattern:
         """Straightforward NumPy assembly of element vectors (for checks)."""
         ev = np.asarray(elem_values).reshape(self.n_elements * self.nd)
         return np.bincount(self.elem_dofs.ravel(), weights=ev, minlength=self.n_dofs)
+
+
+class BlockGather:
+    """A FixedPattern whose dofs are node-major (dof = block * node + c, as the plate's six) as a
+    warp.sparse BSR matrix of block x block blocks on the pattern's device (issue 18 item 4): the
+    gather map permuted once into the BSR value order, so that one gather launch writes the
+    blocks' values from the element matrices -- the same sums in the same order as the CSR
+    values of :meth:`FixedPattern.matrix_values`, entry for entry, and nothing crosses to the host.
+    Every block of an element pattern is full (an element couples all dofs of its nodes); a pattern
+    with a partial block is refused."""
+
+    def __init__(self, pattern: FixedPattern, block: int):
+        n, device = pattern.n_dofs, pattern.device
+        if n % block:
+            raise ValueError(f"{n} dofs are not whole blocks of {block}")
+        nb = n // block
+        indptr = pattern.indptr.astype(np.int64)
+        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
+        cols = pattern.indices.astype(np.int64)
+        bkey = (rows // block) * nb + cols // block
+        ukeys, k = np.unique(bkey, return_inverse=True)             # blocks in (block row, block column) order
+        if ukeys.size * block * block != pattern.nnz:
+            raise ValueError("the pattern has partial blocks: not a node-major element pattern")
+        slot = k * (block * block) + (rows % block) * block + cols % block
+        perm = np.empty_like(slot)
+        perm[slot] = np.arange(slot.size)                           # BSR value s <- CSR entry perm[s]
+        off = pattern._m_offsets.numpy().astype(np.int64)
+        src = pattern._m_source.numpy()
+        lengths = np.diff(off)[perm]
+        new_off = np.zeros(slot.size + 1, dtype=np.int64)
+        np.cumsum(lengths, out=new_off[1:])
+        take = np.repeat(off[perm] - new_off[:-1], lengths) + np.arange(new_off[-1])
+        self.block, self.nb, self.device, self.nnzb = block, nb, device, int(ukeys.size)
+        self._offsets = wp.array(new_off.astype(np.int32), dtype=wp.int32, device=device)
+        self._source = wp.array(src[take], dtype=wp.int32, device=device)
+        self._brows = wp.array((ukeys // nb).astype(np.int32), dtype=wp.int32, device=device)
+        self._bcols = wp.array((ukeys % nb).astype(np.int32), dtype=wp.int32, device=device)
+        self.n_elements, self.nd = pattern.n_elements, pattern.nd
+
+    def matrix(self, elem_values: wp.array, out=None):
+        """The device BSR matrix (``out``, a matrix of this layout, refreshed in place if given) of the
+        element matrices ``elem_values`` (ne * nd * nd values on the device)."""
+        import warp.sparse as wps
+        if out is None:
+            btype = wp.types.matrix(shape=(self.block, self.block), dtype=wp.float64)
+            out = wps.bsr_from_triplets(self.nb, self.nb, self._brows, self._bcols,
+                                        wp.zeros(self.nnzb, dtype=btype, device=self.device),
+                                        prune_numerical_zeros=False)
+        flat = elem_values.reshape((self.n_elements * self.nd * self.nd,))
+        vals = out.values[: self.nnzb].view(wp.float64).reshape((self.nnzb * self.block * self.block,))
+        kasm.launch_gather(self._offsets, self._source, flat, vals, self.device)
+        return out
 
 
 class PatternStack:

@@ -180,12 +180,13 @@ def to_bsr(A: sp.spmatrix, device) -> wps.BsrMatrix:
 
 
 def to_scipy(A: wps.BsrMatrix) -> sp.csr_matrix:
-    """A warp BSR matrix of 6 x 6 blocks on the host (CSR)."""
+    """A warp BSR matrix (6 x 6 blocks here; any block shape) on the host (CSR)."""
     nnz = int(A.nnz_sync()) if hasattr(A, "nnz_sync") else A.nnz
+    r, c = A.block_shape
     off = A.offsets.numpy()[:A.nrow + 1]
     cols = A.columns.numpy()[:nnz]
-    vals = A.values.numpy()[:nnz].reshape(nnz, 6, 6)
-    return sp.bsr_matrix((vals, cols, off), shape=(6 * A.nrow, 6 * A.ncol)).tocsr()
+    vals = A.values.numpy()[:nnz].reshape(nnz, r, c)
+    return sp.bsr_matrix((vals, cols, off), shape=(r * A.nrow, c * A.ncol)).tocsr()
 
 
 def constrained(A: sp.spmatrix, fixed: np.ndarray) -> sp.csr_matrix:

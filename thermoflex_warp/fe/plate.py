@@ -123,6 +123,18 @@ class PlateFE:
         kp.launch_constant(self.qp, self.qw, self._origin, self.props, Ke, Me, mom, self.device)
         return self.pattern.matrix(Ke), self.pattern.matrix(Me), mom
 
+    def assemble_constant_device(self):
+        """(K, Ms) as warp.sparse BSR matrices of 6 x 6 nodal blocks on the plate's device, from the
+        element kernel and one gather each (FixedPattern.block_gather): the host CSR of
+        :meth:`assemble_constant` entry for entry, with nothing copied to the host."""
+        ne = self.mesh.n_elements
+        Ke = wp.zeros((ne, 24, 24), dtype=wp.float64, device=self.device)
+        Me = wp.zeros((ne, 24, 24), dtype=wp.float64, device=self.device)
+        mom = wp.zeros((ne, 3, 24), dtype=wp.float64, device=self.device)
+        kp.launch_constant(self.qp, self.qw, self._origin, self.props, Ke, Me, mom, self.device)
+        g = self.pattern.block_gather(6)
+        return g.matrix(Ke), g.matrix(Me)
+
     @property
     def n_elements(self) -> int:
         return self.mesh.n_elements

@@ -93,6 +93,17 @@ class PlateThermal:
         kth.launch_constant(self.qp, self.qw, self.zmat, self.zvec, self.props, Ce, Ke, fe, self.device)
         return self.pattern.matrix(Ce), self.pattern.matrix(Ke), self.pattern.vector(fe)
 
+    def assemble_constant_device(self):
+        """(C, K) as warp.sparse BSR matrices of nf x nf nodal blocks on the device and f_root as a
+        device array: :meth:`assemble_constant` without the host copies (FixedPattern.block_gather)."""
+        ne, nf = self.mesh.n_elements, self.nf
+        Ce = wp.zeros((ne, 4 * nf, 4 * nf), dtype=wp.float64, device=self.device)
+        Ke = wp.zeros((ne, 4 * nf, 4 * nf), dtype=wp.float64, device=self.device)
+        fe = wp.zeros((ne, 4 * nf), dtype=wp.float64, device=self.device)
+        kth.launch_constant(self.qp, self.qw, self.zmat, self.zvec, self.props, Ce, Ke, fe, self.device)
+        g = self.pattern.block_gather(nf)
+        return g.matrix(Ce), g.matrix(Ke), wp.clone(self.pattern.vector_values(fe))
+
     @property
     def n_dofs(self) -> int:
         return self.nf * self.mesh.n_nodes
