@@ -141,10 +141,12 @@ class BlockGather:
         element matrices ``elem_values`` (ne * nd * nd values on the device)."""
         import warp.sparse as wps
         if out is None:
-            btype = wp.types.matrix(shape=(self.block, self.block), dtype=wp.float64)
-            out = wps.bsr_from_triplets(self.nb, self.nb, self._brows, self._bcols,
-                                        wp.zeros(self.nnzb, dtype=btype, device=self.device),
-                                        prune_numerical_zeros=False)
+            if getattr(self, "_template", None) is None:       # the block structure, sorted once
+                btype = wp.types.matrix(shape=(self.block, self.block), dtype=wp.float64)
+                self._template = wps.bsr_from_triplets(self.nb, self.nb, self._brows, self._bcols,
+                                                       wp.zeros(self.nnzb, dtype=btype, device=self.device),
+                                                       prune_numerical_zeros=False)
+            out = wps.bsr_copy(self._template, structure_only=True)
         flat = elem_values.reshape((self.n_elements * self.nd * self.nd,))
         vals = out.values[: self.nnzb].view(wp.float64).reshape((self.nnzb * self.block * self.block,))
         kasm.launch_gather(self._offsets, self._source, flat, vals, self.device)
