@@ -26,6 +26,22 @@ def test_bench_quick_json(capsys):
         assert r["thermal_step_direct_s"] > 0 and r["thermal_step_krylov_s"] > 0
         assert r["flux_batch_s"] > 0 and r["flux_batch_gbps"] > 0
         assert r["setup_s"] > 0 and r["setup_s_reduced"] > 0 and r["modes"] == 20
+        assert 0 < r["assemble_device_s"]                      # the device BSR assembly, timed beside
+
+
+def test_bench_keeps_its_row_when_scikit_fem_fails(capsys, monkeypatch):
+    """scikit-fem's BFS basis inverts a per-element matrix that is singular at fine meshes (580x290,
+    NumPy 2.4): the row keeps the Warp figures and names the failure instead of the run ending."""
+    import numpy as np
+    from thermoflex_warp import bench
+
+    def singular(*args, **kwargs):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    monkeypatch.setattr(bench, "skfem_assembly", singular)
+    assert main(["bench", "--sizes", "8x4", "--parts", "assembly,skfem", "--json"]) == 0
+    (r,) = json.loads(capsys.readouterr().out)
+    assert r["assemble_s"] > 0 and r["assemble_skfem_s"] is None and "Singular matrix" in r["skfem_error"]
 
 
 def test_bench_parts_and_bad_input(capsys, tmp_path):

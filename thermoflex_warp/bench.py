@@ -368,6 +368,10 @@ def bench(device="cpu", quick=False, sizes=None, step_limit=None, skfem_limit=No
                         del sk
                     except ImportError:
                         pass
+                    except np.linalg.LinAlgError as err:
+                        # scikit-fem's ElementQuadBFS (an ElementGlobal element) inverts a per-element dof
+                        # matrix whose conditioning worsens away from the origin: at 580x290 it is singular
+                        row["skfem_error"] = f"scikit-fem's BFS basis: {err}"
                 del fe, th
             if "flux" in parts:
                 row.update(_flux_timing(mesh, plate, env, envi, device))
