@@ -144,3 +144,24 @@ def test_device_bsr_assembly_equals_the_host_csr(device):
     ne = fe.mesh.n_elements
     Ke = wp.zeros((ne, 24, 24), dtype=wp.float64, device=device)
     assert abs(to_scipy(K2.matrix(Ke, out=Kd))).max() == 0.0   # refreshed in place with zero elements
+
+
+def test_node_block_maps_equal_the_entry_maps():
+    """FixedPattern's pattern and gather maps from the node-level pattern (dofs in whole node blocks:
+    the plate's six, the thermal fields of a node) are the arrays of the general path over all
+    element entries -- indices, row pointers, gather offsets and sources, equal element for element
+    (the gather's summation order is the same, so every assembled value is too), on even and odd
+    meshes; a one-dof-a-node pattern and scrambled dof lists take the general path."""
+    from thermoflex_warp.fe import assembly as asm
+    for nx, ny in ((3, 2), (8, 4), (7, 3)):
+        m = PlateMesh(2.0, 1.0, nx, ny)
+        for ed, n, B in ((m.structural_element_dofs, m.n_structural_dofs, 6), (m.thermal_dofs(2), 2 * m.n_nodes, 2),
+                         (m.thermal_dofs(3), 3 * m.n_nodes, 3)):
+            ed = np.asarray(ed, dtype=np.int64)
+            assert asm._node_block_size(ed) == B
+            for x, y in zip(asm._node_block_maps(ed, n), asm._entry_maps(ed, n)):
+                assert x.dtype == y.dtype and np.array_equal(x, y)
+    m = PlateMesh(2.0, 1.0, 4, 2)
+    assert asm._node_block_maps(np.asarray(m.thermal_dofs(1), dtype=np.int64), m.n_nodes) is None
+    scrambled = np.asarray(m.structural_element_dofs, dtype=np.int64)[:, ::-1]
+    assert asm._node_block_maps(scrambled, m.n_structural_dofs) is None

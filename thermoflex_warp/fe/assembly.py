@@ -20,6 +20,94 @@ def _gather_map(target: np.ndarray, n_out: int):
     return offsets.astype(np.int32), order.astype(np.int32)
 
 
+def _entry_maps(elem_dofs: np.ndarray, n_dofs: int):
+    """(indices, indptr, gather offsets, gather source) of :class:`FixedPattern` for any dof lists:
+    the unique (row, column) keys of all ne nd^2 element entries and a stable sort of them."""
+    nd = elem_dofs.shape[1]
+    rows = np.repeat(elem_dofs, nd, axis=1).ravel()
+    cols = np.tile(elem_dofs, (1, nd)).ravel()
+    uniq, inverse = np.unique(rows * n_dofs + cols, return_inverse=True)
+    indices = (uniq % n_dofs).astype(np.int32)
+    indptr = np.zeros(n_dofs + 1, dtype=np.int32)
+    np.cumsum(np.bincount(uniq // n_dofs, minlength=n_dofs), out=indptr[1:])
+    off, src = _gather_map(inverse.ravel(), uniq.size)
+    return indices, indptr, off, src
+
+
+def _node_block_size(elem_dofs: np.ndarray) -> int:
+    """The largest B > 1 for which every element's dofs are whole node blocks, dof = B node + c in
+    the order c = 0 .. B-1 (the plate's six, the thermal fields of a node); 1 if there is none."""
+    ne, nd = elem_dofs.shape
+    for B in range(nd // 2, 1, -1):
+        if nd % B:
+            continue
+        blocks = elem_dofs.reshape(ne, nd // B, B)
+        if np.all(blocks[..., 0] % B == 0) and np.array_equal(blocks - blocks[..., :1], np.broadcast_to(
+                np.arange(B), blocks.shape)):
+            return B
+    return 1
+
+
+def _node_block_maps(elem_dofs: np.ndarray, n_dofs: int):
+    """(indices, indptr, gather offsets, gather source) of :class:`FixedPattern` from the node-level
+    pattern, for dofs in whole node blocks (:func:`_node_block_size`): the same arrays as
+    :func:`_entry_maps`, whose np.unique and stable argsort over all ne nd^2 entries sort 1e8 keys
+    at 580x290 (11.9 s on this CPU), from one sort of the ne nn^2 node pairs and index arithmetic
+    (5.3 s).  None otherwise.
+
+    Why it is the same: the blocks are full (an element couples every dof of its nodes), so CSR row
+    B I + a holds, for each node column J of node row I in order, the columns B J + 0 .. B J + B-1;
+    and for one entry (a, b) of a node block the element contributions e nd^2 + (B i + a) nd +
+    B j + b increase with the node-level ones e nn^2 + i nn + j, so the stable orders agree."""
+    B = _node_block_size(elem_dofs)
+    if B == 1 or n_dofs % B:
+        return None
+    ne, nd = elem_dofs.shape
+    nn, NN = nd // B, n_dofs // B
+    nodes = elem_dofs.reshape(ne, nn, B)[..., 0] // B
+    key = (np.repeat(nodes, nn, axis=1) * NN + np.tile(nodes, (1, nn))).ravel()   # (e, i, j) node pairs
+    uniq, inv = np.unique(key, return_inverse=True)
+    inv = inv.ravel()
+    brow, bcol = uniq // NN, uniq % NN                          # node block k: (I, J)
+    nptr = np.zeros(NN + 1, dtype=np.int64)
+    np.cumsum(np.bincount(brow, minlength=NN), out=nptr[1:])
+    deg = np.diff(nptr)
+    nnz = uniq.size * B * B
+    a = np.arange(B)
+    # CSR position of entry (a, b) of node block k
+    kk = np.arange(uniq.size)
+    if nnz >= 2 ** 31 or ne * nd * nd >= 2 ** 31:
+        return None
+    i32 = np.int32                                              # halves the memory traffic of the scatters
+    pos = ((B * B * nptr[brow] + B * (kk - nptr[brow])).astype(i32)[:, None, None]
+           + (a[None, :] * B * deg[brow][:, None]).astype(i32)[:, :, None] + a.astype(i32)[None, None, :])
+    indices = np.empty(nnz, dtype=np.int64)
+    indices[pos] = (B * bcol)[:, None, None] + a[None, None, :]
+    rows = np.arange(n_dofs)
+    indptr = np.empty(n_dofs + 1, dtype=np.int64)
+    indptr[:-1] = B * B * nptr[rows // B] + (rows % B) * B * deg[rows // B]
+    indptr[-1] = nnz
+    # gather: the node-level contributions of block k in stable order, expanded to its B x B entries
+    order = np.argsort(inv, kind="stable")
+    counts = np.bincount(inv, minlength=uniq.size)
+    noff = np.zeros(uniq.size + 1, dtype=np.int64)
+    np.cumsum(counts, out=noff[1:])
+    cnt = np.empty(nnz, dtype=np.int64)
+    cnt[pos] = np.broadcast_to(counts[:, None, None], pos.shape)
+    off = np.zeros(nnz + 1, dtype=np.int64)
+    np.cumsum(cnt, out=off[1:])
+    e, rest = np.divmod(order, nn * nn)
+    i, j = np.divmod(rest, nn)
+    base = (e * nd * nd + B * i * nd + B * j).astype(i32)          # flat index of entry (0, 0) of the pair
+    ku = inv[order]
+    t = (np.arange(order.size) - noff[ku]).astype(i32)
+    off = off.astype(i32)
+    src = np.empty(int(off[-1]), dtype=i32)
+    target = off[pos[ku]] + t[:, None, None]
+    src[target] = base[:, None, None] + (a[None, :, None] * nd + a[None, None, :]).astype(i32)
+    return indices.astype(i32), indptr.astype(i32), off, src
+
+
 class FixedPattern:
     """Sparsity pattern and gather maps of element blocks with dof lists ``elem_dofs`` (ne, nd).
 
@@ -33,16 +121,9 @@ class FixedPattern:
         self.n_elements, self.nd = elem_dofs.shape
         self.n_dofs = int(n_dofs)
         self.device = device
-        rows = np.repeat(elem_dofs, self.nd, axis=1).ravel()
-        cols = np.tile(elem_dofs, (1, self.nd)).ravel()
-        key = rows * self.n_dofs + cols
-        uniq, inverse = np.unique(key, return_inverse=True)
-        self.indices = (uniq % self.n_dofs).astype(np.int32)
-        row_of = uniq // self.n_dofs
-        self.indptr = np.zeros(self.n_dofs + 1, dtype=np.int32)
-        np.cumsum(np.bincount(row_of, minlength=self.n_dofs), out=self.indptr[1:])
-        self.nnz = uniq.size
-        off, src = _gather_map(inverse, self.nnz)
+        maps = _node_block_maps(elem_dofs, self.n_dofs)
+        self.indices, self.indptr, off, src = maps if maps is not None else _entry_maps(elem_dofs, self.n_dofs)
+        self.nnz = int(self.indices.size)
         self._m_offsets = wp.array(off, dtype=wp.int32, device=device)
         self._m_source = wp.array(src, dtype=wp.int32, device=device)
         voff, vsrc = _gather_map(elem_dofs.ravel(), self.n_dofs)
