@@ -56,6 +56,27 @@ def strain6(i: int, dx: vec24d, dy: vec24d, dxx: vec24d, dyy: vec24d, dxy: vec24
 
 
 @wp.func
+def strains_all(dx: vec24d, dy: vec24d, dxx: vec24d, dyy: vec24d, dxy: vec24d):
+    """The components of :func:`strain6` for all 24 dofs: (eps_x, eps_y, gamma_xy, kappa_x, kappa_y,
+    kappa_xy), one vec24d each."""
+    e0 = vec24d()
+    e1 = vec24d()
+    e2 = vec24d()
+    k0 = vec24d()
+    k1 = vec24d()
+    k2 = vec24d()
+    for j in range(24):
+        ej, kj = strain6(j, dx, dy, dxx, dyy, dxy)
+        e0[j] = ej[0]
+        e1[j] = ej[1]
+        e2[j] = ej[2]
+        k0[j] = kj[0]
+        k1[j] = kj[1]
+        k2[j] = kj[2]
+    return e0, e1, e2, k0, k1, k2
+
+
+@wp.func
 def psi_all(s: wp.float64, t: wp.float64, a: wp.float64, b: wp.float64):
     """Values, x- and y-derivatives and xx, yy, xy second derivatives of the 24 dof shape functions."""
     v = vec24d()
@@ -125,20 +146,7 @@ def constant_kernel(
         y = origin[e, 1] + p.b * t
         v, dx, dy, dxx, dyy, dxy = psi_all(s, t, p.a, p.b)
         # the 24 dofs' generalised strains once a point (strain6 in the j loop cost 24x the work)
-        e0 = vec24d()
-        e1 = vec24d()
-        e2 = vec24d()
-        k0 = vec24d()
-        k1 = vec24d()
-        k2 = vec24d()
-        for j in range(24):
-            ej, kj = strain6(j, dx, dy, dxx, dyy, dxy)
-            e0[j] = ej[0]
-            e1[j] = ej[1]
-            e2[j] = ej[2]
-            k0[j] = kj[0]
-            k1[j] = kj[1]
-            k2[j] = kj[2]
+        e0, e1, e2, k0, k1, k2 = strains_all(dx, dy, dxx, dyy, dxy)
         for i in range(24):
             moments[e, 0, i] = moments[e, 0, i] + w * rh * v[i]
             moments[e, 1, i] = moments[e, 1, i] + w * rh * x * v[i]
