@@ -73,11 +73,11 @@ def _node_block_maps(elem_dofs: np.ndarray, n_dofs: int):
     np.cumsum(np.bincount(brow, minlength=NN), out=nptr[1:])
     deg = np.diff(nptr)
     nnz = uniq.size * B * B
+    if nnz >= 2 ** 31 or ne * nd * nd >= 2 ** 31:
+        return None
     a = np.arange(B)
     # CSR position of entry (a, b) of node block k
     kk = np.arange(uniq.size)
-    if nnz >= 2 ** 31 or ne * nd * nd >= 2 ** 31:
-        return None
     i32 = np.int32                                              # halves the memory traffic of the scatters
     pos = ((B * B * nptr[brow] + B * (kk - nptr[brow])).astype(i32)[:, None, None]
            + (a[None, :] * B * deg[brow][:, None]).astype(i32)[:, :, None] + a.astype(i32)[None, None, :])

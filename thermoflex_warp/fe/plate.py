@@ -116,22 +116,23 @@ class PlateFE:
     def assemble_constant(self):
         """(K, Ms) host CSR matrices and the device shape moments, from the element kernel and the
         gather (the pattern is built once; this is the per-assembly cost)."""
+        Ke, Me, mom = self._constant_elements()
+        return self.pattern.matrix(Ke), self.pattern.matrix(Me), mom
+
+    def _constant_elements(self):
+        """Device element blocks (K_e, Ms_e, shape moments) of the constant operators."""
         ne = self.mesh.n_elements
         Ke = wp.zeros((ne, 24, 24), dtype=wp.float64, device=self.device)
         Me = wp.zeros((ne, 24, 24), dtype=wp.float64, device=self.device)
         mom = wp.zeros((ne, 3, 24), dtype=wp.float64, device=self.device)
         kp.launch_constant(self.qp, self.qw, self._origin, self.props, Ke, Me, mom, self.device)
-        return self.pattern.matrix(Ke), self.pattern.matrix(Me), mom
+        return Ke, Me, mom
 
     def assemble_constant_device(self):
         """(K, Ms) as warp.sparse BSR matrices of 6 x 6 nodal blocks on the plate's device, from the
         element kernel and one gather each (FixedPattern.block_gather): the host CSR of
         :meth:`assemble_constant` entry for entry, with nothing copied to the host."""
-        ne = self.mesh.n_elements
-        Ke = wp.zeros((ne, 24, 24), dtype=wp.float64, device=self.device)
-        Me = wp.zeros((ne, 24, 24), dtype=wp.float64, device=self.device)
-        mom = wp.zeros((ne, 3, 24), dtype=wp.float64, device=self.device)
-        kp.launch_constant(self.qp, self.qw, self._origin, self.props, Ke, Me, mom, self.device)
+        Ke, Me, _ = self._constant_elements()
         g = self.pattern.block_gather(6)
         return g.matrix(Ke), g.matrix(Me)
 

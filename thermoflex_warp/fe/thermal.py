@@ -86,22 +86,23 @@ class PlateThermal:
 
     def assemble_constant(self):
         """(C, K host CSR, f_root) from the element kernel and the gather (pattern built once)."""
+        Ce, Ke, fe = self._constant_elements()
+        return self.pattern.matrix(Ce), self.pattern.matrix(Ke), self.pattern.vector(fe)
+
+    def _constant_elements(self):
+        """Device element blocks (C_e, K_e, f_e) of the constant operators."""
         ne, nf = self.mesh.n_elements, self.nf
         Ce = wp.zeros((ne, 4 * nf, 4 * nf), dtype=wp.float64, device=self.device)
         Ke = wp.zeros((ne, 4 * nf, 4 * nf), dtype=wp.float64, device=self.device)
         fe = wp.zeros((ne, 4 * nf), dtype=wp.float64, device=self.device)
         kth.launch_constant(self.qp, self.qw, self.zmat, self.zvec, self.props, Ce, Ke, fe, self.device)
-        return self.pattern.matrix(Ce), self.pattern.matrix(Ke), self.pattern.vector(fe)
+        return Ce, Ke, fe
 
     def assemble_constant_device(self):
         """(C, K) as warp.sparse BSR matrices of nf x nf nodal blocks on the device and f_root as a
         device array: :meth:`assemble_constant` without the host copies (FixedPattern.block_gather)."""
-        ne, nf = self.mesh.n_elements, self.nf
-        Ce = wp.zeros((ne, 4 * nf, 4 * nf), dtype=wp.float64, device=self.device)
-        Ke = wp.zeros((ne, 4 * nf, 4 * nf), dtype=wp.float64, device=self.device)
-        fe = wp.zeros((ne, 4 * nf), dtype=wp.float64, device=self.device)
-        kth.launch_constant(self.qp, self.qw, self.zmat, self.zvec, self.props, Ce, Ke, fe, self.device)
-        g = self.pattern.block_gather(nf)
+        Ce, Ke, fe = self._constant_elements()
+        g = self.pattern.block_gather(self.nf)
         return g.matrix(Ce), g.matrix(Ke), wp.clone(self.pattern.vector_values(fe))
 
     @property
