@@ -57,3 +57,45 @@ def scale_kernel(x: wp.array(dtype=vec6d), alpha: wp.float64):
 def scale(x, alpha):
     """x *= alpha."""
     wp.launch(scale_kernel, dim=x.shape[0], inputs=[x, wp.float64(alpha)], device=x.device)
+
+
+@wp.kernel
+def gather_blocks_kernel(values: wp.array(dtype=mat66d), index: wp.array(dtype=wp.int32),
+                         out: wp.array(dtype=mat66d)):
+    """out[i] = values[index[i]] (e.g. the diagonal blocks of a BSR matrix)."""
+    i = wp.tid()
+    out[i] = values[index[i]]
+
+
+def gather_blocks(values, index, out):
+    wp.launch(gather_blocks_kernel, dim=index.shape[0], inputs=[values, index, out], device=values.device)
+    return out
+
+
+@wp.kernel
+def combine_blocks_kernel(ms: wp.array(dtype=mat66d), k: wp.array(dtype=mat66d), kg: wp.array(dtype=mat66d),
+                          has_kg: int, cms: mat66d, ck: wp.float64, ckg: wp.float64,
+                          rows: wp.array(dtype=wp.int32), cols: wp.array(dtype=wp.int32),
+                          keep: wp.array(dtype=vec6d), out: wp.array(dtype=mat66d)):
+    """One 6 x 6 block b of ``cms o Ms + ck K + ckg Kg`` (o the entrywise product; Ms, K, Kg on one BSR
+    layout), constrained: the entries of held dofs (keep = 0) zeroed and 1 on their diagonal."""
+    b = wp.tid()
+    v = wp.cw_mul(cms, ms[b]) + ck * k[b]
+    if has_kg != 0:
+        v = v + ckg * kg[b]
+    ki = keep[rows[b]]
+    kj = keep[cols[b]]
+    same = rows[b] == cols[b]
+    for i in range(6):
+        for j in range(6):
+            v[i, j] = v[i, j] * ki[i] * kj[j]
+        if same and ki[i] == wp.float64(0.0):
+            v[i, i] = wp.float64(1.0)
+    out[b] = v
+
+
+def combine_blocks(ms, k, kg, cms, ck, ckg, rows, cols, keep, out):
+    wp.launch(combine_blocks_kernel, dim=rows.shape[0],
+              inputs=[ms, k, ms if kg is None else kg, 0 if kg is None else 1, mat66d(*cms.ravel()),
+                      wp.float64(ck), wp.float64(ckg), rows, cols, keep, out], device=ms.device)
+    return out

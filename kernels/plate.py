@@ -206,6 +206,16 @@ def geometric_constant_kernel(N: wp.array3d(dtype=wp.float64), G: wp.array3d(dty
             Kg[e, i, j] = nx * G[0, i, j] + ny * G[1, i, j] + nxy * G[2, i, j]
 
 
+@wp.kernel
+def resultant_lincomb_kernel(a: wp.array3d(dtype=wp.float64), b: wp.array3d(dtype=wp.float64),
+                             alpha: wp.float64, beta: wp.float64, out: wp.array3d(dtype=wp.float64)):
+    """out[e, 0, :] = alpha a[e, 0, :] + beta b[e, 0, :]: element-constant resultants (the first point's
+    values, as geometric_constant_kernel reads them) combined; Kg is linear in N."""
+    e = wp.tid()
+    for c in range(3):
+        out[e, 0, c] = alpha * a[e, 0, c] + beta * b[e, 0, c]
+
+
 @wp.func
 def resultants_at(conn: wp.array2d(dtype=wp.int32), T: wp.array(dtype=wp.float64), tc: wp.array2d(dtype=wp.float64),
                   nf: int, e: int, s: wp.float64, t: wp.float64):
@@ -318,6 +328,12 @@ def geometric_units(qp, qw, props, device):
 
 def launch_geometric_constant(N, G, Kg, device):
     wp.launch(geometric_constant_kernel, dim=Kg.shape[0], inputs=[N, G, Kg], device=device)
+
+
+def resultant_lincomb(a, b, alpha, beta, out, device):
+    wp.launch(resultant_lincomb_kernel, dim=out.shape[0], inputs=[a, b, wp.float64(alpha), wp.float64(beta), out],
+              device=device)
+    return out
 
 
 def launch_thermal_load(conn, T, tc, qp, qw, props, f, NT, device):

@@ -121,6 +121,38 @@ def test_runs_equal_direct(name, mesh, two, kind):
     _assert_runs_agree(m, ref, got)
 
 
+def test_device_formed_matrices_equal_the_host_sums():
+    """solvers/krylov_operators.py: the tangent ``J = cM M + cC (D + G(w)) + cK (K + K_cf(w) + Kg)``
+    formed on the device as ``C o Ms + c_k K + c_g Kg`` equals StructuralStepper._factor's host sum of
+    the SciPy matrices, plate by plate in the constrained nodal layout; so do its symmetric part
+    (the V-cycle's operator: (J + J^T) / 2, the Coriolis G dropped), M_ff and K_ff + Kg.  Both are sums
+    of the same <= 7 products an entry in other orders: |dJ| <= 8 eps sum of the terms' max|.|, the
+    test takes 16 eps.  Two plates (their own axes C), Rayleigh damping, a tumbling hub, inertial Kg."""
+    from thermoflex_warp.fe import multigrid as mg
+    case = _case(mesh=(8, 4), two=True, **{"damping.rayleigh_mass": 0.02, "damping.rayleigh_stiffness": 1e-4})
+    st = build_model(case, kind="coupled").structure
+    kr = sk.select(st)[0]
+    w = np.array([0.1, -0.3, 0.2])
+    Kg = st.geometric_stiffness(np.eye(3), np.array([0.0, 0.0, 1.0]), w, np.array([0.0, 0.1, 0.0]))
+    cM, cC, cK = 0.7, 0.013, 3.1e-5
+    terms = [cM * st.M_ff, cC * st.D_ff, cC * st.coriolis_matrix(w), cK * st.K_ff, cK * st.centrifugal_stiffness(w),
+             cK * Kg.tocsr()]
+    J = sum(terms[1:], terms[0])
+    eps = 16 * np.finfo(float).eps * sum(abs(t).max() for t in terms)
+    assert abs(terms[2]).max() > 1e6 * eps                          # the skew part is there
+    solve = kr.tangent_parts([b.C for b in st.bodies], w, Kg, cM, cC, cK, (0.02, 1e-4))
+    assert solve.method == "gmres"
+    for (p, Ad, prec), B in zip(solve.ops, kr.blocks(J)):
+        assert abs(mg.to_scipy(Ad) - p.embed(B)).max() <= eps
+        assert abs(mg.to_scipy(prec.levels[0].A) - p.embed(0.5 * (B + B.T))).max() <= eps
+    at_rest = kr.tangent_parts([b.C for b in st.bodies], np.zeros(3), None, cM, cC, cK, (0.02, 1e-4))
+    assert at_rest.method == "cg"
+    for solve, A in ((kr.mass(), st.M_ff), (kr.stiffness(Kg), st.K_ff + Kg.tocsr())):
+        tol = 16 * np.finfo(float).eps * abs(A).max()
+        for (p, Ad, _), B in zip(solve.ops, kr.blocks(A)):
+            assert abs(mg.to_scipy(Ad) - p.embed(B)).max() <= tol
+
+
 def test_odd_counts_run_on_the_non_nested_ladder():
     """18x9 (odd ny): the ladder coarsens on non-nested grids, 18x9 -> 9x5 -> 5x3 -> 3x2 (sk.ODD; the
     Galerkin coarse spaces are valid but not nested, docs/multigrid.md), and a spinning free-hub run

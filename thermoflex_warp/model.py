@@ -197,10 +197,13 @@ class Model:
                 q0, f_T, Kg_T = None, None, None
                 if self.thermal is not None:
                     f_T, Kg_T = self.thermal_loads(T)
-                    K = st.K_ff if Kg_T is None else (st.K_ff + Kg_T)
                     krylov, _ = select_krylov(st)                                  # [solver] linear_solver
-                    q0 = (krylov.spd(K).solve(f_T) if krylov is not None      # K, Kg: bending and membrane apart
-                          else linalg.solve_split(K, f_T, st.bending_membrane_groups()))
+                    if krylov is not None and (Kg_T is None or st.kg_resultants):  # formed on the device
+                        q0 = krylov.stiffness(Kg_T).solve(f_T)
+                    else:
+                        K = st.K_ff if Kg_T is None else (st.K_ff + Kg_T)
+                        q0 = (krylov.spd(K).solve(f_T) if krylov is not None      # K, Kg: bending and membrane apart
+                              else linalg.solve_split(K, f_T, st.bending_membrane_groups()))
                 if q_offset is not None:
                     q0 = (np.zeros(st.nf) if q0 is None else q0) + np.asarray(q_offset, dtype=float)
                 qd0 = None

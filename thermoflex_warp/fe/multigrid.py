@@ -204,6 +204,21 @@ def block_diagonal_inverse(A: sp.spmatrix) -> np.ndarray:
     return np.linalg.inv(D)
 
 
+def diagonal_blocks(A: wps.BsrMatrix) -> np.ndarray:
+    """(n_rows, 6, 6) on the host: the diagonal blocks of a square warp BSR matrix (gathered on the
+    device; only they cross to the host).  A row without a stored diagonal block raises."""
+    nnz = int(A.nnz_sync()) if hasattr(A, "nnz_sync") else A.nnz
+    off = A.offsets.numpy()[:A.nrow + 1]
+    cols = A.columns.numpy()[:nnz]
+    rows = np.repeat(np.arange(A.nrow), np.diff(off))
+    at = np.flatnonzero(cols == rows)
+    if at.size != A.nrow:
+        raise ValueError(f"{A.nrow - at.size} rows of the BSR matrix have no diagonal block")
+    out = wp.zeros(A.nrow, dtype=mat66d, device=A.device)
+    km.gather_blocks(A.values, wp.array(at.astype(np.int32), dtype=wp.int32, device=A.device), out)
+    return out.numpy()
+
+
 def _diag_bsr(blocks: np.ndarray, device) -> wps.BsrMatrix:
     return wps.bsr_diag(wp.array(np.ascontiguousarray(blocks), dtype=mat66d, device=device))
 
@@ -234,18 +249,24 @@ class Level:
         self.mesh, self.A, self.device = mesh, A, device
         self.fixed = fixed                                  # (n_nodes, 6) bool
         self.n = mesh.n_nodes
-        Ah = to_scipy(A) if host is None else sp.csr_matrix(host)
-        self.host = Ah
-        if block:
-            Dinv = block_diagonal_inverse(Ah)
+        self._host = None if host is None else sp.csr_matrix(host)
+        if block:        # the diagonal blocks from the device matrix where no host copy is at hand
+            Dinv = block_diagonal_inverse(self._host) if host is not None else np.linalg.inv(diagonal_blocks(A))
         else:                                               # the scalar diagonal (for comparison)
             Dinv = np.zeros((self.n, 6, 6))
-            Dinv[:, np.arange(6), np.arange(6)] = (1.0 / Ah.diagonal()).reshape(-1, 6)
+            Dinv[:, np.arange(6), np.arange(6)] = (1.0 / self.host.diagonal()).reshape(-1, 6)
         self.Dinv = _diag_bsr(Dinv, device)
         self.lam_max = _lambda_max(A, self.Dinv)
         self.P = self.R = None                              # from the coarser level to this one
         z = lambda: wp.zeros(self.n, dtype=vec6d, device=device)
         self.b, self.x, self.r, self.d = z(), z(), z(), z()
+
+    @property
+    def host(self) -> sp.csr_matrix:
+        """The operator on the host (copied from the device on first use: the coarsest grid's)."""
+        if self._host is None:
+            self._host = to_scipy(self.A)
+        return self._host
 
     def residual(self, b, x, r):
         """r = b - A x."""

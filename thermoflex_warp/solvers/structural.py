@@ -25,6 +25,7 @@ from ..fe import linalg
 from ..rotations import matrix_to_rotvec, rotvec_to_matrix, skew
 from ..timing import timed
 from .integrator import same_step
+from ..structure.resultant_kg import ResultantKg
 from .structural_krylov import select as select_krylov
 
 #: round-off floor of a position correction, relative to the reach L of the plate points [-]
@@ -188,7 +189,7 @@ class StructuralStepper:
         the 6-row rigid border eliminated (BorderedMass.solve)."""
         M, Q = self._mass_and_forces(s, s.t, s.Rdd, s.wd)[:2]
         if self._lu_mass is None:
-            self._lu_mass = (self.krylov.spd(self.st.M_ff) if self.krylov is not None
+            self._lu_mass = (self.krylov.mass() if self.krylov is not None
                              else linalg.factorize_split(self.st.M_ff, self.st.bending_membrane_groups()))
         if isinstance(M, BorderedMass):
             return M.solve(Q, self._lu_mass)
@@ -351,12 +352,19 @@ class StructuralStepper:
         sc = self.scheme
         am, af, g, b = sc.alpha_m, sc.alpha_f, sc.gamma, sc.beta
         st = self.st
-        Kt = st.K_ff + st.centrifugal_stiffness(mid.w)
-        if Kg is not None:
-            Kt = Kt + Kg
-        Ct = st.D_ff + st.coriolis_matrix(mid.w)
-        Jff = ((1.0 - am) * st.M_ff + (1.0 - af) * (g * h * Ct + b * h * h * Kt)).tocsc()
-        lu_ff = self.krylov.tangent(Jff) if self.krylov is not None else linalg.factorize(Jff)
+        if self.krylov is not None and (Kg is None or isinstance(Kg, ResultantKg)) and st.D_joint is None:
+            # formed on the device from Ms, K and Kg's resultants (solvers/krylov_operators.py)
+            d = st.case.damping
+            lu_ff = self.krylov.tangent_parts([bd.C for bd in st.bodies], mid.w, Kg, 1.0 - am, (1.0 - af) * g * h,
+                                              (1.0 - af) * b * h * h,
+                                              (float(d.rayleigh_mass), float(d.rayleigh_stiffness)))
+        else:
+            Kt = st.K_ff + st.centrifugal_stiffness(mid.w)
+            if Kg is not None:
+                Kt = Kt + Kg
+            Ct = st.D_ff + st.coriolis_matrix(mid.w)
+            Jff = ((1.0 - am) * st.M_ff + (1.0 - af) * (g * h * Ct + b * h * h * Kt)).tocsc()
+            lu_ff = self.krylov.tangent(Jff) if self.krylov is not None else linalg.factorize(Jff)
         if st.modal is not None:      # the rank-k modal damping by Woodbury (structure/modal.py says why)
             lu_ff = _Solver(st.modal.woodbury(lu_ff.solve, (1.0 - af) * g * h))
         if not nr:

@@ -36,6 +36,7 @@ import scipy.sparse as sp
 import warp as wp
 
 from ..fe import multigrid as mg
+from . import krylov_operators as ko
 
 #: the coarsest grid of a structural hierarchy: coarsen while a grid has more nodes (8x4 -> 4x2)
 COARSEST_NODES = 20
@@ -87,11 +88,19 @@ class PlateBlock:
     multigrid hierarchy (grids and prolongations; operators set per matrix)."""
 
     def __init__(self, fe, lo, hi, device):
+        self.fe = fe
         self.lo, self.hi, self.device = int(lo), int(hi), device
         self.free = np.asarray(fe.free)
         self.n_nodes = fe.mesh.n_nodes
         self.fixed = np.flatnonzero(mg.fixed_mask(fe.mesh, fe.root_inplane).ravel())
         self.hierarchy = mg.Multigrid(None, fe.mesh, fe.root_inplane, device, coarsest_nodes=COARSEST_NODES, odd=ODD)
+
+    @property
+    def ops(self) -> "ko.PlateOperators":
+        """The plate's Ms and K on the device (krylov_operators.py), assembled on first use."""
+        if getattr(self, "_ops", None) is None:
+            self._ops = ko.PlateOperators(self.fe, mg.fixed_mask(self.fe.mesh, self.fe.root_inplane))
+        return self._ops
 
     def embed(self, A: sp.spmatrix) -> sp.csr_matrix:
         """The plate's free-dof block ``A`` in the full 6 x 6 nodal layout: 1 on the fixed diagonal."""
@@ -147,6 +156,35 @@ class KrylovStructure:
         symmetric = skew.nnz == 0 or skew.max() <= 1e-14 * abs(J).max()
         return KrylovSolve(self, J, "cg" if symmetric else "gmres", self.rtol)
 
+    # -------------------------------------------------------------- matrices formed on the device
+    def mass(self, rtol=STATIC_RTOL) -> "KrylovSolve":
+        """PCG on M_ff = Ms o SAME, formed on the device (krylov_operators.py)."""
+        return KrylovSolve(self, None, "cg", rtol, parts=lambda k, p: (p.ops.combine(ko.SAME, 0.0),) * 2)
+
+    def stiffness(self, Kg=None, rtol=STATIC_RTOL) -> "KrylovSolve":
+        """PCG on K_ff + Kg (Kg a resultant_kg.ResultantKg or None), formed on the device."""
+        zero = np.zeros((6, 6))
+
+        def parts(k, p):
+            A = p.ops.combine(zero, 1.0, None if Kg is None else Kg.bsr(k), 1.0)
+            return A, A
+        return KrylovSolve(self, None, "cg", rtol, parts=parts)
+
+    def tangent_parts(self, axes, w, Kg, cM, cC, cK, rayleigh) -> "KrylovSolve":
+        """The step's tangent ``cM M + cC (D + G(w)) + cK (K + K_cf(w) + Kg)`` (D = a_R M + b_R K,
+        ``rayleigh`` = (a_R, b_R); Kg a ResultantKg or None; ``axes`` the plates' axes C now) formed on
+        the device, each plate's symmetric part (without G) for its V-cycle: GMRES, or PCG where G
+        vanishes (w = 0)."""
+        coef = [ko.tangent_coefficients(C, w, cM, cC, cK, rayleigh) for C in axes]
+        symmetric = all(not np.any(c[1]) for c in coef)
+
+        def parts(k, p):
+            sym, skw, ck, ckg = coef[k]
+            kg = None if Kg is None else Kg.bsr(k)
+            S = p.ops.combine(sym, ck, kg, ckg)
+            return (S, S) if symmetric else (p.ops.combine(sym + skw, ck, kg, ckg), S)
+        return KrylovSolve(self, None, "cg" if symmetric else "gmres", self.rtol, parts=parts)
+
     def blocks(self, A):
         """The plates' diagonal blocks of A; raises if A couples two plates."""
         A = sp.csr_matrix(A)
@@ -161,12 +199,18 @@ class KrylovStructure:
 class KrylovSolve:
     """One matrix's device operators and preconditioners (one per plate), with ``solve(b)``."""
 
-    def __init__(self, backend: KrylovStructure, A, method, rtol):
+    def __init__(self, backend: KrylovStructure, A, method, rtol, parts=None):
+        """``A`` the host free-dof matrix, or None with ``parts(k, plate) -> (A_k, S_k)``: plate k's
+        constrained device BSR operator and the one its V-cycle is built on (krylov_operators.py)."""
         self.backend, self.method, self.rtol = backend, method, float(rtol)
         self.ops = []
         t0 = time.perf_counter()
         with wp.ScopedDevice(backend.device):
-            for p, B in zip(backend.plates, backend.blocks(A)):
+            if parts is not None:
+                for k, p in enumerate(backend.plates):
+                    Ad, Sd = parts(k, p)
+                    self.ops.append((p, Ad, copy.copy(p.hierarchy).set_operator(Sd)))
+            for p, B in zip(backend.plates, () if parts is not None else backend.blocks(A)):
                 full = p.embed(B)
                 Ad = mg.to_bsr(full, backend.device)
                 if method == "cg":

@@ -105,6 +105,16 @@ class PlateStiffening:
         """Kg of the inertial membrane loads: the unit-load matrices combined by the frame motion."""
         return self.unit.combine(self.coefficients(a_P, wd_P, w_P))
 
+    def inertial_resultants(self, a_P, wd_P, w_P) -> np.ndarray:
+        """(ne, 3) element-constant resultants [N/m] of the inertial membrane loads: the unit-load
+        resultants combined by the frame motion (Kg of them is :meth:`inertial`, Kg being linear in N)."""
+        return np.tensordot(self.coefficients(a_P, wd_P, w_P), self.unit_N, axes=1)
+
+    def thermal_resultants(self, f_free):
+        """Device resultants (ne, nq, 3) [N/m] of the thermal membrane state of the free-dof thermal
+        load f_free just computed by fe.thermal_load (the buffer is refreshed by the next call)."""
+        return self._membrane_resultants(f_free[self.mem], thermal=True)
+
     def thermal(self, T):
         """Kg of the thermal membrane state for the (T0, T1) field T of this plate (sets fe.NT)."""
         fe = self.body.fe
@@ -195,6 +205,12 @@ class Structure:
             d.J = d.drive_inertia + float(np.trace(J) - d.axis @ J @ d.axis)
             p0 = self.layout[k].plates[0]
             d.aim(self.meshes[p0].C_BP, case.plates[p0].cell_face)
+        #: the full model's geometric stiffness as membrane resultants on the device (ResultantKg,
+        #: structure/resultant_kg.py) where the structure's solves are the device ones ("krylov") and
+        #: every body a plate clamped to the hub; host SciPy matrices otherwise (and the "direct" default)
+        self.kg_resultants = bool(self.stiffening and self.n_modes == 0 and case.solver.linear_solver == "krylov"
+                                  and not any(b.is_wing for b in self.bodies))
+        self._kg_plates = None
         sizes = [b.nf for b in self.bodies]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.nf = int(self.offsets[-1])
@@ -370,10 +386,10 @@ class Structure:
         if not self.stiffening:
             return None
         a_hub = A.T @ Rdd
-        blocks = []
-        for k, (b, st) in enumerate(zip(self.bodies, self.stiff)):
+        frames = []
+        for k, b in enumerate(self.bodies):
             if k not in self._relative:
-                blocks.append(st.inertial(b.C.T @ a_hub, b.C.T @ wd, b.C.T @ w))
+                frames.append((b.C.T @ a_hub, b.C.T @ wd, b.C.T @ w))
                 continue
             # a turning wing: the frame's own rate w + Omega, acceleration w' + Omega' + w x Omega, origin
             # on the drive axis at r; the unit loads hold the reference root term rP_ref (drives.py)
@@ -383,8 +399,23 @@ class Structure:
             a_root = a_hub + np.cross(wd, r) + np.cross(w, np.cross(w, r))
             wP, wdP = b.C.T @ ww, b.C.T @ wwd
             E_P = skew(wdP) + skew_square(wP)
-            blocks.append(st.inertial(b.C.T @ a_root - E_P @ b.rP_ref, wdP, wP))
-        return _block_diag(blocks)
+            frames.append((b.C.T @ a_root - E_P @ b.rP_ref, wdP, wP))
+        if self.kg_resultants:
+            return self._resultant_kg([p.resultants(st.inertial_resultants(*f))
+                                       for p, st, f in zip(self.kg_plates, self.stiff, frames)])
+        return _block_diag([st.inertial(*f) for st, f in zip(self.stiff, frames)])
+
+    @property
+    def kg_plates(self):
+        """Per body its device geometric stiffness (resultant_kg.PlateKg), built on first use."""
+        if self._kg_plates is None:
+            from .resultant_kg import PlateKg
+            self._kg_plates = [PlateKg(b.fe) for b in self.bodies]
+        return self._kg_plates
+
+    def _resultant_kg(self, N):
+        from .resultant_kg import ResultantKg
+        return ResultantKg(self.kg_plates, N, self.offsets)
 
     def elastic_forces(self, w, q, qd, Bs, Kg=None, f_ext=None):
         """f_ext - f_cf - f_cor - D q' - (K + Kg) q (free dofs)."""
@@ -453,8 +484,12 @@ class Structure:
             else:
                 f_free = b.fe.thermal_load(T)[b.fe.free]
                 loads.append(b.project(f_free))
-            if self.stiffening:
+            if self.kg_resultants:
+                kgs.append(self.kg_plates[i].resultants(self.stiff[i].thermal_resultants(f_free)))
+            elif self.stiffening:
                 kgs.append(self.stiff[i].thermal_fast(T) if reduced else self.stiff[i].thermal_from_load(f_free))
+        if self.kg_resultants:
+            return np.concatenate(loads), self._resultant_kg(kgs)
         Kg = _block_diag(kgs) if self.stiffening else None
         return np.concatenate(loads), Kg
 

@@ -1,0 +1,100 @@
+"""The geometric stiffness as device resultants (structure/resultant_kg.py, issue 18 item 4).
+
+Reference: the host path of the same structure ("direct"): the inertial Kg is the unit-load matrices
+combined, ``sum_k c_k Kg(N_k)`` (PatternStack), the thermal one ``Kg(N_T)`` assembled on the host.
+The device path forms ``Kg(sum_k c_k N_k)``: the same products summed in another order, so each
+entry differs by round-off only.  Bound, derived: an entry of Kg is a sum over the <= 4 elements of
+a node pair of Nx G0 + Ny G1 + Nxy G2, and each N is a sum of 12 terms c_k N_k; reordering n terms
+moves a sum by at most n eps sum|terms|, so |dKg| <= 4 * 3 * 12 eps sum_k |c_k| max|Kg(N_k)| (the
+test takes that bound times 2, for the final additions).  Products: |Kg q - tocsr() q| <=
+n_row eps (|Kg| |q|) with n_row <= 9 * 4 nonzeros a bending row (9 node blocks of 4 bending dofs).
+"""
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from thermoflex_warp import load_case
+from thermoflex_warp.model import build_model
+from thermoflex_warp.structure.resultant_kg import ResultantKg
+
+EPS = np.finfo(float).eps
+
+
+def _models(mesh=(8, 4), two=False):
+    case = load_case("aluminium-plate")
+    o = {"plate.0.mesh": list(mesh)}
+    if two:
+        p0 = dict(case.to_dict()["plate"][0], mesh=list(mesh))
+        o["plate"] = [p0, dict(p0, root=[-0.6, 0.0, 0.0], span_axis=[-1.0, 0.0, 0.0], length=1.5)]
+    return [build_model(case.override({**o, "solver.linear_solver": s}), device="cpu", kind="coupled")
+            for s in ("direct", "krylov")]
+
+
+@pytest.mark.parametrize("two", [False, True])
+def test_inertial_kg_equals_the_unit_load_sum(two):
+    """Kg(sum_k c_k N_k) = sum_k c_k Kg(N_k) (Kg linear in N), to the reordering bound above, for a
+    tumbling, accelerating hub."""
+    direct, krylov = _models(two=two)
+    sd, sk = direct.structure, krylov.structure
+    assert not sd.kg_resultants and sk.kg_resultants
+    rng = np.random.default_rng(3)
+    A = np.linalg.qr(rng.standard_normal((3, 3)))[0]
+    Rdd, w, wd = rng.standard_normal(3), np.array([0.3, -0.2, 0.5]), rng.standard_normal(3)
+    ref = sd.geometric_stiffness(A, Rdd, w, wd)
+    got = sk.geometric_stiffness(A, Rdd, w, wd)
+    assert isinstance(got, ResultantKg) and got.shape == ref.shape
+    bound = 0.0
+    for k, (b, st) in enumerate(zip(sd.bodies, sd.stiff)):
+        c = st.coefficients(b.C.T @ (A.T @ Rdd), b.C.T @ wd, b.C.T @ w)
+        bound = max(bound, sum(abs(ck) * abs(st.unit.combine(np.eye(12)[j])).max() for j, ck in enumerate(c)))
+    diff = abs(got.tocsr() - ref).max()
+    assert diff <= 2 * 4 * 3 * 12 * EPS * bound, (diff, bound)
+    assert abs(ref).max() > 1e3 * diff                       # a real matrix, not round-off
+    q = rng.standard_normal(ref.shape[0])
+    Kq = got @ q
+    assert np.all(np.abs(Kq - got.tocsr() @ q) <= 36 * EPS * (abs(got.tocsr()) @ np.abs(q)) + 1e-300)
+
+
+def test_thermal_kg_and_sums_equal_the_host_matrices():
+    """The thermal prestress of a (T0, T1) field: the device resultants' Kg equals the host path's
+    ``thermal_from_load`` (the same membrane solve, the same kernel; only the host copy left out),
+    and ``+``, ``-`` with another ResultantKg or a SciPy matrix give the host sums."""
+    direct, krylov = _models()
+    rng = np.random.default_rng(5)
+    nt = direct.thermal.n_dofs
+    T = 290.0 + 20.0 * rng.random(nt)
+    f_d, Kd = direct.thermal_loads(T)
+    f_k, Kk = krylov.thermal_loads(T)
+    assert isinstance(Kk, ResultantKg) and sp.issparse(Kd)
+    np.testing.assert_array_equal(f_k, f_d)
+    scale = abs(Kd).max()
+    assert scale > 0.0
+    assert abs(Kk.tocsr() - Kd).max() <= 16 * EPS * scale
+    st = krylov.structure
+    Ki = st.geometric_stiffness(np.eye(3), np.zeros(3), np.array([0.0, 0.3, 0.1]), np.zeros(3))
+    s = Kk + Ki
+    assert isinstance(s, ResultantKg)
+    tol = 64 * EPS * (scale + abs(Ki.tocsr()).max())
+    assert abs(s.tocsr() - (Kd + Ki.tocsr())).max() <= tol
+    assert abs((s - Ki).tocsr() - Kd).max() <= tol
+    K = st.K_ff
+    for got in (K + Kk, Kk + K):
+        assert sp.issparse(got) and abs(got - (K + Kd)).max() <= 16 * EPS * scale
+    assert abs((K - Kk) - (K - Kd)).max() <= 16 * EPS * scale
+    q = rng.standard_normal(st.nf)
+    np.testing.assert_allclose(Kk @ q, Kd @ q, rtol=0, atol=36 * EPS * (abs(Kd) @ np.abs(q)).max())
+
+
+def test_plate_buffer_follows_its_owner():
+    """Two ResultantKg on one plate share its BSR buffer: each product re-assembles what it needs, so
+    alternating products give each one's own Kg q (a stale buffer would give the other's)."""
+    _, krylov = _models()
+    st = krylov.structure
+    a = st.geometric_stiffness(np.eye(3), np.zeros(3), np.array([0.0, 0.4, 0.0]), np.zeros(3))
+    b = st.geometric_stiffness(np.eye(3), np.array([0.0, 0.0, 2.0]), np.zeros(3), np.zeros(3))
+    q = np.random.default_rng(7).standard_normal(st.nf)
+    ra, rb = a.tocsr() @ q, b.tocsr() @ q
+    assert np.abs(ra - rb).max() > 1e-3 * np.abs(ra).max()
+    for _ in range(2):
+        np.testing.assert_allclose(a @ q, ra, rtol=1e-12, atol=1e-12 * np.abs(ra).max())
+        np.testing.assert_allclose(b @ q, rb, rtol=1e-12, atol=1e-12 * np.abs(rb).max())

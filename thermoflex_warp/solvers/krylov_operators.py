@@ -1,0 +1,66 @@
+"""The structure-Krylov backend's matrices formed on the device (issue 18 item 4).
+
+Every matrix that the structure's solves need is, plate by plate, a combination of three matrices
+on one block layout (the plate's element pattern as 6 x 6 nodal blocks, FixedPattern.block_gather):
+the scalar mass Ms, the stiffness K and the geometric stiffness Kg (structure/resultant_kg.py).
+With dir(a) the direction of nodal dof a (w and its slopes: z; u: x; v: y; fe/plate.DOF_DIRECTION)
+and wP = C^T w the hub rate in plate axes (structure/bodies.py):
+
+    M      = Ms o SAME,                 SAME[a, b] = [dir a = dir b]
+    K_cf   = Ms o W[dir, dir],          W = skew(wP)^2          (the centrifugal stiffness)
+    G      = Ms o 2 skew(wP)[dir, dir]                           (the Coriolis matrix, skew)
+    D      = a_R M + b_R K                                       (Rayleigh damping)
+    J      = c_M M + c_C (D + G) + c_K (K + K_cf + Kg)           (the step's tangent)
+
+(o the entrywise product, the 6 x 6 coefficient matrix repeated over the blocks), so J is
+``C o Ms + c_k K + c_g Kg`` with one 6 x 6 matrix C and two scalars, one kernel over the blocks
+(kernels/multigrid.combine_blocks), constrained by the identity trick of fe/multigrid.py on the way.
+Its symmetric part drops the skew G term.  Nothing is assembled on the host: the host path's sums
+of SciPy matrices, their embedding into the nodal layout and the host copies of the block-Jacobi
+inputs were the structure-Krylov setup's 8.5 s at 580x290 (H200, docs/performance-log.md).
+"""
+import numpy as np
+import warp as wp
+import warp.sparse as wps
+
+from ..fe import multigrid as mg
+from ..fe.plate import DOF_DIRECTION
+from ..kernels import multigrid as km
+from ..rotations import skew, skew_square
+
+#: [dir a = dir b] over the six nodal dofs: the mass matrix's pairs of the scalar mass
+SAME = (DOF_DIRECTION[:, None] == DOF_DIRECTION[None, :]).astype(float)
+
+
+def by_direction(X: np.ndarray) -> np.ndarray:
+    """The 6 x 6 coefficients X[dir a, dir b] of a 3 x 3 matrix X over the directions."""
+    return np.asarray(X, dtype=float)[np.ix_(DOF_DIRECTION, DOF_DIRECTION)]
+
+
+class PlateOperators:
+    """One plate's Ms and K as device BSR matrices of its block layout (assembled on the device,
+    PlateFE.assemble_constant_device), its held dofs and its axes."""
+
+    def __init__(self, fe, fixed):
+        self.K, self.Ms = fe.assemble_constant_device()
+        g = fe.pattern.block_gather(6)
+        self.rows, self.cols = g._brows, g._bcols
+        self.keep = wp.array((~np.asarray(fixed, dtype=bool)).astype(float).reshape(-1, 6), dtype=km.vec6d,
+                             device=fe.device)
+        self.C = np.asarray(fe.C_BP, dtype=float)
+
+    def combine(self, cms, ck, kg=None, ckg=0.0) -> wps.BsrMatrix:
+        """The constrained ``cms o Ms + ck K + ckg Kg`` (kg a device BSR of the same layout, or None)."""
+        out = wps.bsr_copy(self.K, structure_only=True)
+        km.combine_blocks(self.Ms.values, self.K.values, None if kg is None else kg.values, np.asarray(cms, float),
+                          ck, ckg, self.rows, self.cols, self.keep, out.values)
+        return out
+
+
+def tangent_coefficients(C, w, cM, cC, cK, rayleigh):
+    """(6 x 6 symmetric Ms coefficients, 6 x 6 skew Ms coefficients, K coefficient, Kg coefficient) of
+    the tangent J above for a plate of axes C at the hub rate w (hub axes)."""
+    aR, bR = rayleigh
+    wP = np.asarray(C, dtype=float).T @ np.asarray(w, dtype=float)
+    sym = (cM + cC * aR) * SAME + cK * by_direction(skew_square(wP))
+    return sym, cC * by_direction(2.0 * skew(wP)), cC * bR + cK, cK
