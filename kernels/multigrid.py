@@ -99,3 +99,20 @@ def combine_blocks(ms, k, kg, cms, ck, ckg, rows, cols, keep, out):
               inputs=[ms, k, ms if kg is None else kg, 0 if kg is None else 1, mat66d(*cms.ravel()),
                       wp.float64(ck), wp.float64(ckg), rows, cols, keep, out], device=ms.device)
     return out
+
+
+@wp.kernel
+def split_directions_kernel(x: wp.array(dtype=vec6d), ox: wp.array(dtype=vec6d), oy: wp.array(dtype=vec6d),
+                            oz: wp.array(dtype=vec6d)):
+    """The nodal vector x by the direction of its dofs (fe/plate.DOF_DIRECTION): u into ox, v into oy,
+    w and its slopes into oz, the other entries zero."""
+    i = wp.tid()
+    v = x[i]
+    zero = wp.float64(0.0)
+    ox[i] = vec6d(zero, zero, zero, zero, v[4], zero)
+    oy[i] = vec6d(zero, zero, zero, zero, zero, v[5])
+    oz[i] = vec6d(v[0], v[1], v[2], v[3], zero, zero)
+
+
+def split_directions(x, ox, oy, oz):
+    wp.launch(split_directions_kernel, dim=x.shape[0], inputs=[x, ox, oy, oz], device=x.device)

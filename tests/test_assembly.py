@@ -144,6 +144,12 @@ def test_device_bsr_assembly_equals_the_host_csr(device):
     ne = fe.mesh.n_elements
     Ke = wp.zeros((ne, 24, 24), dtype=wp.float64, device=device)
     assert abs(to_scipy(K2.matrix(Ke, out=Kd))).max() == 0.0   # refreshed in place with zero elements
+    # dofs in whole blocks but not node-major within a node (reversed): the general path's permuted map
+    from thermoflex_warp.fe.assembly import FixedPattern
+    ed = np.asarray(fe.mesh.structural_element_dofs).reshape(ne, 4, 6)[..., ::-1].reshape(ne, 24)
+    general = FixedPattern(ed, fe.n, device=device)
+    assert general.node_maps is None and fe.pattern.node_maps is not None
+    assert abs(to_scipy(general.block_gather(6).matrix(R)) - general.matrix(R)).max() == 0.0
 
 
 def test_node_block_maps_equal_the_entry_maps():

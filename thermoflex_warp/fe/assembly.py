@@ -105,7 +105,18 @@ def _node_block_maps(elem_dofs: np.ndarray, n_dofs: int):
     src = np.empty(int(off[-1]), dtype=i32)
     target = off[pos[ku]] + t[:, None, None]
     src[target] = base[:, None, None] + (a[None, :, None] * nd + a[None, None, :]).astype(i32)
-    return indices.astype(i32), indptr.astype(i32), off, src
+    # the node-level gather itself: block k sums the B x B sub-blocks at base[noff[k]:noff[k+1]] (BlockGather)
+    node = NodeMaps(B, brow.astype(i32), bcol.astype(i32), noff.astype(i32), base)
+    return indices.astype(i32), indptr.astype(i32), off, src, node
+
+
+class NodeMaps:
+    """The node-level pattern of :func:`_node_block_maps`: block size B, the node blocks' (row, column)
+    in row-major order, and per block the flat element index of entry (0, 0) of each of its
+    contributions (``base[offsets[k]:offsets[k + 1]]``, in the gather's order)."""
+
+    def __init__(self, B, rows, cols, offsets, base):
+        self.B, self.rows, self.cols, self.offsets, self.base = B, rows, cols, offsets, base
 
 
 class FixedPattern:
@@ -122,7 +133,9 @@ class FixedPattern:
         self.n_dofs = int(n_dofs)
         self.device = device
         maps = _node_block_maps(elem_dofs, self.n_dofs)
-        self.indices, self.indptr, off, src = maps if maps is not None else _entry_maps(elem_dofs, self.n_dofs)
+        #: the node-level pattern (NodeMaps) where the dofs are whole node blocks, else None
+        self.node_maps = None if maps is None else maps[4]
+        self.indices, self.indptr, off, src = maps[:4] if maps is not None else _entry_maps(elem_dofs, self.n_dofs)
         self.nnz = int(self.indices.size)
         self._m_offsets = wp.array(off, dtype=wp.int32, device=device)
         self._m_source = wp.array(src, dtype=wp.int32, device=device)
@@ -194,6 +207,20 @@ class BlockGather:
         if n % block:
             raise ValueError(f"{n} dofs are not whole blocks of {block}")
         nb = n // block
+        self.block, self.nb, self.device = block, nb, device
+        self.n_elements, self.nd = pattern.n_elements, pattern.nd
+        node = pattern.node_maps
+        if node is not None and node.B == block:
+            # the node-level maps: one thread an entry sums its block's contributions, in the CSR
+            # gather's order (_node_block_maps), from the node pairs' element positions (2.7e6 at
+            # 580x290, against 9.7e7 entries a CSR-order map permuted here: 11 s on this CPU)
+            self.nnzb = int(node.rows.size)
+            self._node = (wp.array(node.offsets, dtype=wp.int32, device=device),
+                          wp.array(node.base, dtype=wp.int32, device=device))
+            self._brows = wp.array(node.rows, dtype=wp.int32, device=device)
+            self._bcols = wp.array(node.cols, dtype=wp.int32, device=device)
+            return
+        self._node = None
         indptr = pattern.indptr.astype(np.int64)
         rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
         cols = pattern.indices.astype(np.int64)
@@ -210,12 +237,11 @@ class BlockGather:
         new_off = np.zeros(slot.size + 1, dtype=np.int64)
         np.cumsum(lengths, out=new_off[1:])
         take = np.repeat(off[perm] - new_off[:-1], lengths) + np.arange(new_off[-1])
-        self.block, self.nb, self.device, self.nnzb = block, nb, device, int(ukeys.size)
+        self.nnzb = int(ukeys.size)
         self._offsets = wp.array(new_off.astype(np.int32), dtype=wp.int32, device=device)
         self._source = wp.array(src[take], dtype=wp.int32, device=device)
         self._brows = wp.array((ukeys // nb).astype(np.int32), dtype=wp.int32, device=device)
         self._bcols = wp.array((ukeys % nb).astype(np.int32), dtype=wp.int32, device=device)
-        self.n_elements, self.nd = pattern.n_elements, pattern.nd
 
     def matrix(self, elem_values: wp.array, out=None):
         """The device BSR matrix (``out``, a matrix of this layout, refreshed in place if given) of the
@@ -230,7 +256,10 @@ class BlockGather:
             out = wps.bsr_copy(self._template, structure_only=True)
         flat = elem_values.reshape((self.n_elements * self.nd * self.nd,))
         vals = out.values[: self.nnzb].view(wp.float64).reshape((self.nnzb * self.block * self.block,))
-        kasm.launch_gather(self._offsets, self._source, flat, vals, self.device)
+        if self._node is not None:
+            kasm.launch_block_gather(*self._node, self.nd, self.block, flat, vals, self.device)
+        else:
+            kasm.launch_gather(self._offsets, self._source, flat, vals, self.device)
         return out
 
 

@@ -136,6 +136,13 @@ class PlateFE:
         g = self.pattern.block_gather(6)
         return g.matrix(Ke), g.matrix(Me)
 
+    def constant_device(self):
+        """(K, Ms) device BSR of :meth:`assemble_constant_device`, assembled on first use and kept (the
+        device path's products and solves share them)."""
+        if getattr(self, "_constant_device", None) is None:
+            self._constant_device = self.assemble_constant_device()
+        return self._constant_device
+
     @property
     def n_elements(self) -> int:
         return self.mesh.n_elements

@@ -38,16 +38,15 @@ def by_direction(X: np.ndarray) -> np.ndarray:
 
 
 class PlateOperators:
-    """One plate's Ms and K as device BSR matrices of its block layout (assembled on the device,
-    PlateFE.assemble_constant_device), its held dofs and its axes."""
+    """One plate's Ms and K as device BSR matrices of its block layout (assembled on the device and
+    kept, PlateFE.constant_device) and its held dofs."""
 
     def __init__(self, fe, fixed):
-        self.K, self.Ms = fe.assemble_constant_device()
+        self.K, self.Ms = fe.constant_device()
         g = fe.pattern.block_gather(6)
         self.rows, self.cols = g._brows, g._bcols
         self.keep = wp.array((~np.asarray(fixed, dtype=bool)).astype(float).reshape(-1, 6), dtype=km.vec6d,
                              device=fe.device)
-        self.C = np.asarray(fe.C_BP, dtype=float)
 
     def combine(self, cms, ck, kg=None, ckg=0.0) -> wps.BsrMatrix:
         """The constrained ``cms o Ms + ck K + ckg Kg`` (kg a device BSR of the same layout, or None)."""

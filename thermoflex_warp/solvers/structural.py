@@ -212,13 +212,13 @@ class StructuralStepper:
         Qf = st.elastic_forces(s.w, s.q, s.qd, Bs, Kg, fext)
         if self.mode == "prescribed":
             Qf = Qf - Mwf.T @ wd - Sb.T @ (s.A.T @ Rdd)
-            return st.M_ff, Qf, (None, None, Kg, None)
+            return st.mass_operator, Qf, (None, None, Kg, None)
         tau = self.torque(t, s.A, s.w) if self.torque is not None else None
         QR, Qw = st.rigid_forces(s.A, s.w, s.q, s.qd, Bs, S, I, Sb, tau)
         if ext is not None:
             QR, Qw = QR + ext[0], Qw + ext[1]
         Mrr, Mrf = st.rigid_block(s.A, S, I, Mwf, Sb)
-        return BorderedMass(Mrr, Mrf, st.M_ff), np.concatenate([QR, Qw, Qf]), (Mrr, Mrf, Kg, I)
+        return BorderedMass(Mrr, Mrf, st.mass_operator), np.concatenate([QR, Qw, Qf]), (Mrr, Mrf, Kg, I)
 
     # ------------------------------------------------------------------ one step
     def step(self, s: MechState, h: float, step_index=None) -> tuple:

@@ -28,6 +28,10 @@ EPS[0, 2, 1] = EPS[2, 1, 0] = EPS[1, 0, 2] = -1.0
 class FlexiblePlate:
     """Invariants of one plate restricted to its free (unclamped) dofs."""
 
+    #: the plate's device products of Ms and K (device_products.PlateProducts), where the structure's
+    #: solves are the device ones; None: the host SciPy products below
+    products = None
+
     def __init__(self, fe, length: float, width: float):
         self.fe = fe
         self.C = np.asarray(fe.C_BP, dtype=float)
@@ -66,6 +70,9 @@ class FlexiblePlate:
     # ------------------------------------------------------------------ invariants at q
     def B(self, q):
         """B_ij(q), shape (3, 3, nf)."""
+        if self.products is not None:                # S_ij q = mask_i P_j(q), three device products
+            pr = self.products
+            return self.B0 + pr.masks[:, None, :] * pr.directional(q)[None, :, :]
         out = self.B0.copy()
         for i in range(3):                 # S_ij q block by block (no stacked copy of the nine S_ij)
             for j in range(3):
@@ -107,6 +114,9 @@ class FlexiblePlate:
     def coriolis(self, omega, qd):
         """2 int rho N_bar^T w x (N_bar q'), shape (nf,) [N]."""
         wt = skew(self.C.T @ omega)
+        if self.products is not None:                # sum_i mask_i sum_j 2 wt_ij P_j(q')
+            pr = self.products
+            return np.einsum("ik,ik->k", pr.masks, 2.0 * wt @ pr.directional(qd))
         out = np.zeros(self.nf)
         for i in range(3):
             for j in range(3):

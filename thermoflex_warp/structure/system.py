@@ -205,17 +205,29 @@ class Structure:
             d.J = d.drive_inertia + float(np.trace(J) - d.axis @ J @ d.axis)
             p0 = self.layout[k].plates[0]
             d.aim(self.meshes[p0].C_BP, case.plates[p0].cell_face)
-        #: the full model's geometric stiffness as membrane resultants on the device (ResultantKg,
-        #: structure/resultant_kg.py) where the structure's solves are the device ones ("krylov") and
-        #: every body a plate clamped to the hub; host SciPy matrices otherwise (and the "direct" default)
-        self.kg_resultants = bool(self.stiffening and self.n_modes == 0 and case.solver.linear_solver == "krylov"
-                                  and not any(b.is_wing for b in self.bodies))
+        #: the full model's sparse products on the device (device_products.py) and its geometric stiffness
+        #: as membrane resultants there (ResultantKg, resultant_kg.py), where the structure's solves are
+        #: the device ones ("krylov") and every body a plate clamped to the hub; host SciPy matrices
+        #: otherwise (and the "direct" default)
+        self.on_device = (self.n_modes == 0 and case.solver.linear_solver == "krylov"
+                          and not any(b.is_wing or b.D_joint is not None for b in self.bodies))
+        self.kg_resultants = bool(self.stiffening) and self.on_device
         self._kg_plates = None
+        if self.on_device:
+            from .device_products import PlateProducts
+            for b in self.bodies:
+                b.products = PlateProducts(b.fe)
         sizes = [b.nf for b in self.bodies]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.nf = int(self.offsets[-1])
         self.mass = self.hub_mass + sum(b.mass for b in self.bodies)
         self.M_ff = _block_diag([b.M for b in self.bodies])      # one plate: its arrays, not copies
+        #: M_ff as the operator of the Newton's residual: the matrix, or its device products
+        self.mass_operator = self.M_ff
+        if self.on_device:
+            from .device_products import DeviceMass
+            self.mass_operator = DeviceMass([b.products for b in self.bodies], np.concatenate(
+                [[0], np.cumsum([b.nf for b in self.bodies])]))
         self.K_ff = _block_diag([b.K for b in self.bodies])
         d = case.damping
         self.D_ff = (float(d.rayleigh_mass) * self.M_ff + float(d.rayleigh_stiffness) * self.K_ff).tocsr()
@@ -419,7 +431,16 @@ class Structure:
 
     def elastic_forces(self, w, q, qd, Bs, Kg=None, f_ext=None):
         """f_ext - f_cf - f_cor - D q' - (K + Kg) q (free dofs)."""
-        f = -(self.D_ff @ qd) - (self.K_ff @ q)
+        if self.on_device:          # D = a_R M + b_R K (device_products.py)
+            d = self.case.damping
+            aR, bR = float(d.rayleigh_mass), float(d.rayleigh_stiffness)
+            f = -self._products(lambda p, x: p.stiffness(x), q)
+            if aR:
+                f -= aR * self._products(lambda p, x: p.mass(x), qd)
+            if bR:
+                f -= bR * self._products(lambda p, x: p.stiffness(x), qd)
+        else:
+            f = -(self.D_ff @ qd) - (self.K_ff @ q)
         if self.modal is not None:
             f -= self.modal.force(qd)
         if Kg is not None:
@@ -434,6 +455,10 @@ class Structure:
         if f_ext is not None:
             f += f_ext
         return f
+
+    def _products(self, op, x):
+        """op(plate products, the plate's part of x) over the bodies, concatenated (device_products.py)."""
+        return np.concatenate([op(b.products, xb) for b, xb in zip(self.bodies, self.split(x))])
 
     def rigid_forces(self, A, w, q, qd, Bs, S, I, Sb, torque=None):
         """(Q_R inertial [N], Q_w hub [N m]) right-hand sides of the rigid equations."""

@@ -1,0 +1,88 @@
+"""The full model's sparse products of a Newton iteration on the device (issue 18 item 4).
+
+Every sparse matrix in the structural residual of the full model is a direction block of the plate's
+scalar mass Ms or its stiffness K (structure/bodies.py): ``S_ij = mask_i Ms mask_j`` (mask_j the free
+dofs of direction j: u for x, v for y, w and its slopes for z), ``M = sum_j S_jj``, D = a_R M + b_R K
+(Rayleigh; the full model of clamped plates has no other damping matrix).  So the nine ``S_ij q`` of
+B(q), the Coriolis force ``2 sum_ij skew(wP)_ij S_ij q'``, ``M a``, ``D q'`` and ``K q`` need only
+the three products ``P_j(x) = Ms (mask_j x)`` (i's rows are then mask_i P_j) and ``K x``: one upload of
+x, a kernel that splits it by direction, three ``bsr_mv`` with the plate's device Ms
+(PlateFE.constant_device) and the copies back.  With ``[solver] linear_solver = "krylov"`` these
+replace the host SciPy ``csr_matvec`` of a Newton iteration (~20 of them: 1.5 s a 580x290 step on an
+H200 host, docs/performance-log.md).  The last few P(x) are kept, so that the products of one vector
+(q' in the Coriolis force, the damping and B's sibling terms) are formed once.
+"""
+import numpy as np
+import warp as wp
+import warp.sparse as wps
+
+from ..kernels import multigrid as km
+
+#: how many recent vectors' directional products a plate keeps (q, q', a of an iteration)
+KEEP = 4
+
+
+class PlateProducts:
+    """One plate's device Ms and K products on its free-dof vectors (host in, host out)."""
+
+    def __init__(self, fe):
+        self.K, self.Ms = fe.constant_device()
+        self.free = np.asarray(fe.free)
+        self.n, self.device = fe.n, fe.device
+        dirs = fe.direction[self.free]
+        #: (3, nf) 1 where a free dof has direction j (x: u, y: v, z: w and its slopes)
+        self.masks = np.stack([(dirs == j).astype(float) for j in range(3)])
+        nn = fe.mesh.n_nodes
+        new = lambda: wp.zeros(nn, dtype=km.vec6d, device=self.device)
+        self._x, self._y = new(), new()
+        self._parts = [new() for _ in range(3)]
+        self._out = [new() for _ in range(3)]
+        self._kept = []                      # [(x, P)] most recent first
+
+    def _upload(self, x):
+        full = np.zeros(self.n)
+        full[self.free] = x
+        self._x.assign(full.reshape(-1, 6))
+
+    def directional(self, x) -> np.ndarray:
+        """(3, nf): P_j = Ms (mask_j x) on the free rows, so that S_ij x = mask_i P_j."""
+        x = np.asarray(x, dtype=float)
+        for k, (xk, P) in enumerate(self._kept):
+            if xk.shape == x.shape and np.array_equal(xk, x):
+                return P
+        self._upload(x)
+        km.split_directions(self._x, *self._parts)
+        P = np.empty((3, self.free.size))
+        for j in range(3):
+            wps.bsr_mv(self.Ms, self._parts[j], self._out[j], alpha=1.0, beta=0.0)
+            P[j] = self._out[j].numpy().ravel()[self.free]
+        self._kept = [(x.copy(), P)] + self._kept[:KEEP - 1]
+        return P
+
+    def mass(self, x) -> np.ndarray:
+        """M x = sum_j mask_j P_j(x)."""
+        return np.einsum("jk,jk->k", self.masks, self.directional(x))
+
+    def stiffness(self, x) -> np.ndarray:
+        """K x (free dofs)."""
+        self._upload(np.asarray(x, dtype=float))
+        wps.bsr_mv(self.K, self._x, self._y, alpha=1.0, beta=0.0)
+        return self._y.numpy().ravel()[self.free]
+
+
+class DeviceMass:
+    """The structure's M_ff as an operator (``@`` a host free-dof vector) of the plates' device
+    products; symmetric."""
+
+    def __init__(self, products, offsets):
+        self.products, self.offsets = products, np.asarray(offsets, dtype=int)
+        n = int(self.offsets[-1])
+        self.shape = (n, n)
+
+    def __matmul__(self, x):
+        o = self.offsets
+        return np.concatenate([p.mass(x[o[k]:o[k + 1]]) for k, p in enumerate(self.products)])
+
+    @property
+    def T(self):
+        return self
