@@ -13,6 +13,9 @@ case $what in
   install)
     mkdir -p $HOME/site && cat $HOME/wstage/warp.part.00 .gpu/warp.part.01 | xz -d -T0 | tar -x -C $HOME/site
     if [ -d .gpu/dask ]; then python3 -m pip install -q --no-index --no-deps --target $HOME/site .gpu/dask/*.whl; fi
+    # scikit-fem (pure Python) for the assembly ratio's reference, packed here by
+    #   tar -cJf .gpu/skfem.tar.xz -C <site-packages> skfem scikit_fem-<version>.dist-info
+    if [ -f .gpu/skfem.tar.xz ]; then tar -xJf .gpu/skfem.tar.xz -C $HOME/site; fi
     if [ -f .gpu/kcache.tar.xz ]; then mkdir -p ~/.cache/warp && tar -xJf .gpu/kcache.tar.xz -C ~/.cache/warp; fi
     python3 -m pip install -q --no-deps --no-build-isolation --no-index --upgrade --target $HOME/tfw .
     (cd /tmp && python3 -c "import warp, thermoflex_warp.kernels; warp.init(); print('warp', warp.__version__)") ;;
