@@ -15,14 +15,12 @@ e.g. the centrifugal force ``sum_ij W_ij B_ij`` with W = skew(w_P)^2, the Coriol
 ``(int rho skew(rho_P) N)_a = sum_bc eps_abc B_cb`` and the second moment
 ``int rho rho_P rho_P^T``.  All are exact for the discretised plate (consistent mass).
 """
+import functools
+
 import numpy as np
 import scipy.sparse as sp
 
 from ..rotations import skew, skew_square
-
-EPS = np.zeros((3, 3, 3))
-EPS[0, 1, 2] = EPS[1, 2, 0] = EPS[2, 0, 1] = 1.0
-EPS[0, 2, 1] = EPS[2, 1, 0] = EPS[1, 0, 2] = -1.0
 
 
 class FlexiblePlate:
@@ -40,14 +38,6 @@ class FlexiblePlate:
         f = fe.free
         self.nf = f.size
         dirs = fe.direction[f]
-        Ms = fe.reduce(fe.Ms).tocsr()
-        masks = [sp.diags((dirs == i).astype(float)) for i in range(3)]
-        self.S = [[(masks[i] @ Ms @ masks[j]).tocsr() for j in range(3)] for i in range(3)]
-        for row in self.S:
-            for m in row:
-                m.eliminate_zeros()
-        from ..fe.assembly import PatternStack
-        self.S_stack = PatternStack([self.S[i][j] for i in range(3) for j in range(3)])
         mom = fe.moments[:, f]
         self.Sbar = np.stack([mom[0] * (dirs == i) for i in range(3)])      # int rho N_i
         xm = np.stack([mom[1] * (dirs == i) for i in range(3)])             # int rho x N_i
@@ -66,6 +56,27 @@ class FlexiblePlate:
         self.J0 = self.mass * np.diag([L * L / 3.0, W * W / 12.0, 0.0])
         rP = self.rP
         self.J00 = self.mass * np.outer(rP, rP) + np.outer(rP, self.s0) + np.outer(self.s0, rP) + self.J0
+
+    @functools.cached_property
+    def S(self):
+        """S_ij = int rho N_i^T N_j (free dofs, 3 x 3 nested list of CSR): the scalar mass's direction
+        blocks mask_i Ms mask_j, built on first use (the device path's products take Ms itself,
+        device_products.py)."""
+        fe = self.fe
+        dirs = fe.direction[fe.free]
+        Ms = fe.reduce(fe.Ms).tocsr()
+        masks = [sp.diags((dirs == i).astype(float)) for i in range(3)]
+        S = [[(masks[i] @ Ms @ masks[j]).tocsr() for j in range(3)] for i in range(3)]
+        for row in S:
+            for m in row:
+                m.eliminate_zeros()
+        return S
+
+    @functools.cached_property
+    def S_stack(self):
+        """The nine S_ij on their union pattern (fe/assembly.PatternStack), for sum_ij c_ij S_ij."""
+        from ..fe.assembly import PatternStack
+        return PatternStack([self.S[i][j] for i in range(3) for j in range(3)])
 
     # ------------------------------------------------------------------ invariants at q
     def B(self, q):
@@ -87,8 +98,9 @@ class FlexiblePlate:
     def second_moment_P(self, q, B=None):
         """int rho rho_P rho_P^T [kg m^2], plate axes."""
         B = self.B(q) if B is None else B
-        P = np.einsum("jik,k->ij", self.B0, q)      # P_ij = int rho rho0_i (N q)_j = q . B0_ji
-        Q = (B - self.B0) @ q                       # Q_ij = q^T S_ij q
+        # (9, nf) matrix-vector products (BLAS) rather than einsum over (3, 3, nf): 1e6-dof plates
+        P = (self.B0.reshape(9, -1) @ q).reshape(3, 3).T    # P_ij = int rho rho0_i (N q)_j = q . B0_ji
+        Q = ((B - self.B0).reshape(9, -1) @ q).reshape(3, 3)  # Q_ij = q^T S_ij q
         return self.J00 + P + P.T + Q
 
     def inertia(self, q, B=None):
@@ -98,7 +110,7 @@ class FlexiblePlate:
 
     def rotation_coupling(self, B):
         """int rho skew(u_bar) N_bar, shape (3, nf), hub axes (the M_wf block)."""
-        MP = np.einsum("abc,cbk->ak", EPS, B)
+        MP = np.stack([B[2, 1] - B[1, 2], B[0, 2] - B[2, 0], B[1, 0] - B[0, 1]])     # sum_bc eps_abc B_cb
         return self.C @ MP
 
     def translation_coupling(self):
@@ -109,7 +121,7 @@ class FlexiblePlate:
         """int rho N_bar^T w x (w x u_bar), shape (nf,) [N]."""
         wP = self.C.T @ omega
         W = skew_square(wP)
-        return np.einsum("ij,ijk->k", W, B)
+        return W.ravel() @ B.reshape(9, -1)                # sum_ij W_ij B_ij
 
     def coriolis(self, omega, qd):
         """2 int rho N_bar^T w x (N_bar q'), shape (nf,) [N]."""
@@ -131,7 +143,7 @@ class FlexiblePlate:
     def gyroscopic_moment(self, omega, qd, B):
         """2 int rho u_bar x (w x N_bar q') [N m], hub axes."""
         wP = self.C.T @ omega
-        G = np.einsum("k,ijk->ij", qd, B)     # G_ij = int rho (N q')_i rho_P,j
+        G = (B.reshape(9, -1) @ qd).reshape(3, 3)     # G_ij = int rho (N q')_i rho_P,j
         return self.C @ (2.0 * (np.trace(G) * wP - G @ wP))
 
     # ------------------------------------------------------------------ full-dof maps

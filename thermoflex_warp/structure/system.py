@@ -19,6 +19,8 @@ inertial loads (frame acceleration, Euler, centrifugal: linear in a_P, w'_P and 
 products W_ij of W = skew(w_P)^2) and, in the coupled model, of the thermal strain.
 Unit-load membrane solutions and their Kg are precomputed; each step combines them.
 """
+import functools
+
 import numpy as np
 import scipy.sparse as sp
 import warp as wp
@@ -230,21 +232,32 @@ class Structure:
                 [[0], np.cumsum([b.nf for b in self.bodies])]))
         self.K_ff = _block_diag([b.K for b in self.bodies])
         d = case.damping
-        self.D_ff = (float(d.rayleigh_mass) * self.M_ff + float(d.rayleigh_stiffness) * self.K_ff).tocsr()
         #: the hinges' dampers (wings), added to D_ff
         self.D_joint = None
         if any(b.D_joint is not None for b in self.bodies):
             self.D_joint = _block_diag([b.D_joint if b.D_joint is not None else sp.csr_matrix((b.nf, b.nf))
                                         for b in self.bodies])
-            self.D_ff = (self.D_ff + self.D_joint).tocsr()
         #: the full model's low-rank modal damping (modal.ModalDamping), None without one; the reduced
         #: model's is the diagonal 2 zeta_i omega_i, added to D_ff
         self.modal = None
+        self._D_modal = None
         ratios = d.ratios()
         if ratios and self.n_modes > 0:
-            self.D_ff = (self.D_ff + sp.csr_matrix(reduced_modal_damping(self, ratios))).tocsr()
+            self._D_modal = sp.csr_matrix(reduced_modal_damping(self, ratios))
         elif ratios:
             self.modal = ModalDamping(self, ratios)
+
+    @functools.cached_property
+    def D_ff(self) -> sp.csr_matrix:
+        """The elastic dofs' damping matrix: Rayleigh a_R M + b_R K, the hinges' dampers, the reduced
+        model's modal damping (built on first use: the device path forms D q' from its products and
+        never asks for it; two 1e6-dof sparse sums of the setup otherwise)."""
+        d = self.case.damping
+        D = (float(d.rayleigh_mass) * self.M_ff + float(d.rayleigh_stiffness) * self.K_ff).tocsr()
+        for extra in (self.D_joint, self._D_modal):
+            if extra is not None:
+                D = (D + extra).tocsr()
+        return D
 
     @staticmethod
     def _body(case, lay, device, meshes):
