@@ -40,11 +40,13 @@ def test_inertial_kg_equals_the_unit_load_sum(two):
     rng = np.random.default_rng(3)
     A = np.linalg.qr(rng.standard_normal((3, 3)))[0]
     Rdd, w, wd = rng.standard_normal(3), np.array([0.3, -0.2, 0.5]), rng.standard_normal(3)
-    ref = sd.geometric_stiffness(A, Rdd, w, wd)
     got = sk.geometric_stiffness(A, Rdd, w, wd)
-    assert isinstance(got, ResultantKg) and got.shape == ref.shape
+    sk.kg_resultants = False              # the host path on the same unit resultants (the same membrane solves)
+    ref = sk.geometric_stiffness(A, Rdd, w, wd)
+    sk.kg_resultants = True
+    assert isinstance(got, ResultantKg) and sp.issparse(ref) and got.shape == ref.shape
     bound = 0.0
-    for k, (b, st) in enumerate(zip(sd.bodies, sd.stiff)):
+    for k, (b, st) in enumerate(zip(sk.bodies, sk.stiff)):
         c = st.coefficients(b.C.T @ (A.T @ Rdd), b.C.T @ wd, b.C.T @ w)
         bound = max(bound, sum(abs(ck) * abs(st.unit.combine(np.eye(12)[j])).max() for j, ck in enumerate(c)))
     diff = abs(got.tocsr() - ref).max()
@@ -60,6 +62,8 @@ def test_thermal_kg_and_sums_equal_the_host_matrices():
     ``thermal_from_load`` (the same membrane solve, the same kernel; only the host copy left out),
     and ``+``, ``-`` with another ResultantKg or a SciPy matrix give the host sums."""
     direct, krylov = _models()
+    for st in krylov.structure.stiff:      # SuperLU's membrane solves, as the host path's (see below for MG's)
+        st.multigrid = None
     rng = np.random.default_rng(5)
     nt = direct.thermal.n_dofs
     T = 290.0 + 20.0 * rng.random(nt)
@@ -98,3 +102,31 @@ def test_plate_buffer_follows_its_owner():
     for _ in range(2):
         np.testing.assert_allclose(a @ q, ra, rtol=1e-12, atol=1e-12 * np.abs(ra).max())
         np.testing.assert_allclose(b @ q, rb, rtol=1e-12, atol=1e-12 * np.abs(rb).max())
+
+
+def test_membrane_multigrid_solves_equal_superlu():
+    """PlateStiffening.solve_membrane by MG-PCG on the device (the whole constrained K, the load on the
+    membrane dofs) against SuperLU's K_mm solve, for the twelve unit loads of the frame motion and a
+    thermal load.  PCG stops at ||r|| <= rtol ||b||, so ||du||_2 <= ||K_mm^-1|| rtol ||b|| <= kappa_2(K_mm)
+    rtol ||u||_2 (kappa_2 from the dense eigenvalues); the test allows 10 times that for the recursive
+    residual's round-off.  A laminate with B != 0 keeps SuperLU (a membrane load bends it)."""
+    from thermoflex_warp.structure.system import MEMBRANE_RTOL
+    _, krylov = _models()
+    stf = krylov.structure.stiff[0]
+    assert stf.multigrid is not None
+    Kmm = stf.body.K[stf.mem][:, stf.mem].toarray()
+    ev = np.linalg.eigvalsh(Kmm)
+    kappa = ev[-1] / ev[0]
+    body = stf.body
+    loads = [-body.Sbar[0][stf.mem], -body.Sbar[1][stf.mem]]
+    T = 300.0 + 15.0 * np.random.default_rng(1).random(krylov.thermal.n_dofs)
+    f = body.fe.thermal_load(T)[body.fe.free]
+    loads.append(f[stf.mem])
+    for F in loads:
+        u_ref = stf.lu.solve(F)
+        u = stf.solve_membrane(F)
+        assert stf.multigrid is not None and stf.membrane_iterations > 1
+        assert np.linalg.norm(u - u_ref) <= 10 * kappa * MEMBRANE_RTOL * np.linalg.norm(u_ref)
+    sandwich = load_case("sandwich-array").override({"plate.0.mesh": [8, 4], "solver.linear_solver": "krylov"})
+    st = build_model(sandwich, kind="mechanical-only").structure
+    assert st.bodies[0].fe.coupled and st.stiff[0].multigrid is None

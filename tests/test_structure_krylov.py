@@ -122,7 +122,7 @@ def test_runs_equal_direct(name, mesh, two, kind):
 
 
 def test_device_formed_matrices_equal_the_host_sums():
-    """solvers/krylov_operators.py: the tangent ``J = cM M + cC (D + G(w)) + cK (K + K_cf(w) + Kg)``
+    """fe/device_matrices.py: the tangent ``J = cM M + cC (D + G(w)) + cK (K + K_cf(w) + Kg)``
     formed on the device as ``C o Ms + c_k K + c_g Kg`` equals StructuralStepper._factor's host sum of
     the SciPy matrices, plate by plate in the constrained nodal layout; so do its symmetric part
     (the V-cycle's operator: (J + J^T) / 2, the Coriolis G dropped), M_ff and K_ff + Kg.  Both are sums

@@ -452,6 +452,16 @@ class Multigrid:
         return self._graph or None
 
 
+def plate_hierarchy(fe, coarsest_nodes, odd) -> "Multigrid":
+    """The grid ladder and prolongations of a PlateFE's mesh and supports on its device (no operator
+    set), built once per (fe, coarsest_nodes, odd) and shared: ``copy.copy`` it and ``set_operator``."""
+    cache = fe.__dict__.setdefault("_mg_hierarchies", {})
+    key = (int(coarsest_nodes), odd)
+    if key not in cache:
+        cache[key] = Multigrid(None, fe.mesh, fe.root_inplane, fe.device, coarsest_nodes=coarsest_nodes, odd=odd)
+    return cache[key]
+
+
 class BlockJacobi:
     """The comparison preconditioner: z = D^-1 r with the 6 x 6 nodal blocks (``scalar``: the
     diagonal only)."""

@@ -353,7 +353,7 @@ class StructuralStepper:
         am, af, g, b = sc.alpha_m, sc.alpha_f, sc.gamma, sc.beta
         st = self.st
         if self.krylov is not None and (Kg is None or isinstance(Kg, ResultantKg)) and st.D_joint is None:
-            # formed on the device from Ms, K and Kg's resultants (solvers/krylov_operators.py)
+            # formed on the device from Ms, K and Kg's resultants (fe/device_matrices.py)
             d = st.case.damping
             lu_ff = self.krylov.tangent_parts([bd.C for bd in st.bodies], mid.w, Kg, 1.0 - am, (1.0 - af) * g * h,
                                               (1.0 - af) * b * h * h,

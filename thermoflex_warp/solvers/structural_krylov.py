@@ -35,8 +35,8 @@ import numpy as np
 import scipy.sparse as sp
 import warp as wp
 
+from ..fe import device_matrices as ko
 from ..fe import multigrid as mg
-from . import krylov_operators as ko
 
 #: the coarsest grid of a structural hierarchy: coarsen while a grid has more nodes (8x4 -> 4x2)
 COARSEST_NODES = 20
@@ -93,11 +93,11 @@ class PlateBlock:
         self.free = np.asarray(fe.free)
         self.n_nodes = fe.mesh.n_nodes
         self.fixed = np.flatnonzero(mg.fixed_mask(fe.mesh, fe.root_inplane).ravel())
-        self.hierarchy = mg.Multigrid(None, fe.mesh, fe.root_inplane, device, coarsest_nodes=COARSEST_NODES, odd=ODD)
+        self.hierarchy = mg.plate_hierarchy(fe, COARSEST_NODES, ODD)
 
     @property
     def ops(self) -> "ko.PlateOperators":
-        """The plate's Ms and K on the device (krylov_operators.py), assembled on first use."""
+        """The plate's Ms and K on the device (fe/device_matrices.py), assembled on first use."""
         if getattr(self, "_ops", None) is None:
             self._ops = ko.PlateOperators(self.fe, mg.fixed_mask(self.fe.mesh, self.fe.root_inplane))
         return self._ops
@@ -158,7 +158,7 @@ class KrylovStructure:
 
     # -------------------------------------------------------------- matrices formed on the device
     def mass(self, rtol=STATIC_RTOL) -> "KrylovSolve":
-        """PCG on M_ff = Ms o SAME, formed on the device (krylov_operators.py)."""
+        """PCG on M_ff = Ms o SAME, formed on the device (fe/device_matrices.py)."""
         return KrylovSolve(self, None, "cg", rtol, parts=lambda k, p: (p.ops.combine(ko.SAME, 0.0),) * 2)
 
     def stiffness(self, Kg=None, rtol=STATIC_RTOL) -> "KrylovSolve":
@@ -201,7 +201,7 @@ class KrylovSolve:
 
     def __init__(self, backend: KrylovStructure, A, method, rtol, parts=None):
         """``A`` the host free-dof matrix, or None with ``parts(k, plate) -> (A_k, S_k)``: plate k's
-        constrained device BSR operator and the one its V-cycle is built on (krylov_operators.py)."""
+        constrained device BSR operator and the one its V-cycle is built on (fe/device_matrices.py)."""
         self.backend, self.method, self.rtol = backend, method, float(rtol)
         self.ops = []
         t0 = time.perf_counter()

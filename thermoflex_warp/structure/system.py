@@ -38,16 +38,41 @@ from ..rotations import skew, skew_square
 SYM_PAIRS = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
 
 
-class PlateStiffening:
-    """Unit-load geometric stiffness matrices of one plate (free dofs)."""
+#: relative residual of the membrane solves by MG-PCG (PlateStiffening.solve_membrane): the resultants N
+#: and so Kg to ~1e-12, far below the Newton's tolerance
+MEMBRANE_RTOL = 1e-12
 
-    def __init__(self, body: FlexiblePlate):
+
+def membrane_multigrid(fe):
+    """The device V-cycle on the plate's constrained stiffness K (fe/device_matrices.py; the hierarchy of
+    the structure-Krylov backend, solvers/structural_krylov.py), for its membrane solves; None where
+    they stay SuperLU's: a laminate with B != 0 (a membrane load then bends the plate, the full K's
+    solution is not the membrane one), a mesh without a coarser grid, supports off the rule."""
+    from ..fe import multigrid as mg
+    from ..fe.device_matrices import PlateOperators
+    from ..solvers.structural_krylov import COARSEST_NODES, ODD
+    if fe.coupled or len(mg.mesh_ladder(fe.mesh, COARSEST_NODES, ODD)) < 2:
+        return None
+    if not np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free):
+        return None
+    import copy
+    with wp.ScopedDevice(fe.device):
+        K = PlateOperators(fe, mg.fixed_mask(fe.mesh, fe.root_inplane)).combine(np.zeros((6, 6)), 1.0)
+        return copy.copy(mg.plate_hierarchy(fe, COARSEST_NODES, ODD)).set_operator(K)
+
+
+class PlateStiffening:
+    """Unit-load geometric stiffness matrices of one plate (free dofs).  ``device_solve``: the membrane
+    solves by MG-PCG on the device where :func:`membrane_multigrid` applies (else SuperLU's factor)."""
+
+    def __init__(self, body: FlexiblePlate, device_solve=False):
         fe = body.fe
         self.body = body
         dirs = fe.direction[fe.free]
         self.mem = fe.free_groups()[1]                 # membrane dofs among the free ones
-        Kmm = body.K[self.mem][:, self.mem].tocsc()
-        self.lu = linalg.factorize(Kmm)
+        self._lu = None
+        #: the device V-cycle of the membrane solves (membrane_multigrid), None: SuperLU
+        self.multigrid = membrane_multigrid(fe) if device_solve else None
         loads = []
         for k in range(3):                              # frame acceleration a_P = e_k
             loads.append(-body.Sbar[k])
@@ -69,6 +94,37 @@ class PlateStiffening:
         self._unit = None
 
     @property
+    def lu(self):
+        """SuperLU's factor of the free membrane stiffness K_mm, built on first use (the reduced model's
+        prestress operator solves many right-hand sides with it, prestress.py)."""
+        if self._lu is None:
+            self._lu = linalg.factorize(self.body.K[self.mem][:, self.mem].tocsc())
+        return self._lu
+
+    def solve_membrane(self, Fm):
+        """K_mm u_m = Fm (free membrane dofs): MG-PCG on the device with the whole constrained K and the
+        load on the membrane dofs (its bending part stays zero: B = 0, and the hierarchy's prolongations
+        and blocks keep the two apart), to MEMBRANE_RTOL; else, or if that fails, SuperLU."""
+        if self.multigrid is not None:
+            from ..fe import multigrid as mg
+            fe = self.body.fe
+            dofs = fe.free[self.mem]
+            full = np.zeros(fe.n)
+            full[dofs] = Fm
+            with wp.ScopedDevice(fe.device):
+                b = wp.array(full.reshape(-1, 6), dtype=mg.vec6d, device=fe.device)
+                x = wp.zeros_like(b)
+                its, res = mg.pcg(self.multigrid.levels[0].A, b, x, self.multigrid, MEMBRANE_RTOL, 1000)
+            if res <= MEMBRANE_RTOL:
+                self.membrane_iterations = its
+                return x.numpy().ravel()[dofs]
+            import warnings
+            warnings.warn(f"membrane MG-PCG stopped at a relative residual {res:.1e} after {its} iterations: "
+                          "SuperLU from here on")
+            self.multigrid = None
+        return self.lu.solve(Fm)
+
+    @property
     def unit(self):
         """The unit-load Kg (full free dofs) on their union pattern, built on first use (the full
         model; the reduced one contracts unit_N with the mode products instead)."""
@@ -87,7 +143,7 @@ class PlateStiffening:
         fe = self.body.fe
         if not np.any(Fm) and not thermal:
             return None
-        um = self.lu.solve(Fm)
+        um = self.solve_membrane(Fm)
         U = np.zeros(fe.n)
         U[fe.free[self.mem]] = um
         return fe.membrane_resultants(U, thermal=thermal)        # element-centre values, constant per element
@@ -194,7 +250,9 @@ class Structure:
             self.bodies.append(self._body(case, lay, device, [self.meshes[p] for p in lay.plates]))
         self.n_modes = int(case.structure.modes)
         self.stiffening = case.structure.geometric_stiffening if stiffening is None else stiffening
-        self.stiff = [PlateStiffening(b) for b in self.bodies] if self.stiffening else None
+        # the membrane solves on the device with the device solves ("krylov"; plates clamped to the hub)
+        device_solve = case.solver.linear_solver == "krylov" and not any(b.is_wing for b in self.bodies)
+        self.stiff = [PlateStiffening(b, device_solve) for b in self.bodies] if self.stiffening else None
         if self.n_modes > 0:                       # the fast path: N clamped modes per plate
             full = self.bodies
             self.bodies = [ReducedPlate(b, self.n_modes, case.solver.linear_solver) for b in full]

@@ -23,8 +23,7 @@ import numpy as np
 import warp as wp
 import warp.sparse as wps
 
-from ..fe import multigrid as mg
-from ..fe.plate import DOF_DIRECTION
+from .plate import DOF_DIRECTION
 from ..kernels import multigrid as km
 from ..rotations import skew, skew_square
 
