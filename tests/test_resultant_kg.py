@@ -110,7 +110,7 @@ def test_membrane_multigrid_solves_equal_superlu():
     thermal load.  PCG stops at ||r|| <= rtol ||b||, so ||du||_2 <= ||K_mm^-1|| rtol ||b|| <= kappa_2(K_mm)
     rtol ||u||_2 (kappa_2 from the dense eigenvalues); the test allows 10 times that for the recursive
     residual's round-off.  A laminate with B != 0 keeps SuperLU (a membrane load bends it)."""
-    from thermoflex_warp.structure.system import MEMBRANE_RTOL
+    from thermoflex_warp.structure.stiffening import MEMBRANE_RTOL
     _, krylov = _models()
     stf = krylov.structure.stiff[0]
     assert stf.multigrid is not None

@@ -27,6 +27,13 @@ from .plate import DOF_DIRECTION
 from ..kernels import multigrid as km
 from ..rotations import skew, skew_square
 
+#: the coarsest grid of a structural hierarchy: coarsen while a grid has more nodes (8x4 -> 4x2)
+COARSEST_NODES = 20
+#: odd element counts coarsen on non-nested grids (fe/multigrid.mesh_ladder): 580x290 -> 290x145 ->
+#: 145x73 -> ... -> 5x3 (18 MG-PCG iterations, docs/multigrid.md) where the nested ladder stopped at
+#: 290x145 (2.5e5 dofs for a host SuperLU once a cycle: the 580x290 bench row did not finish in 170 s)
+ODD = "coarsen"
+
 #: [dir a = dir b] over the six nodal dofs: the mass matrix's pairs of the scalar mass
 SAME = (DOF_DIRECTION[:, None] == DOF_DIRECTION[None, :]).astype(float)
 

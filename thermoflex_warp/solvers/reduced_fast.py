@@ -36,7 +36,7 @@ from ..rotations import matrix_to_rotvec, skew
 from .reduced_kernel import KernelStep, expm as _expm
 from .structural import ROUNDOFF, MechState, StructuralStepper
 
-#: the centrifugal coefficients of the unit-load Kg: W_ij for these pairs (system.SYM_PAIRS)
+#: the centrifugal coefficients of the unit-load Kg: W_ij for these pairs (stiffening.SYM_PAIRS)
 SYM = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 #: relative agreement of the dense equations with the Structure's at the construction check
 CHECK_RTOL = 1e-9

@@ -37,13 +37,10 @@ import warp as wp
 
 from ..fe import device_matrices as ko
 from ..fe import multigrid as mg
+#: the structural hierarchy's coarsest grid and odd-count rule (fe/device_matrices.py, where the
+#: structure's membrane solves take them too)
+from ..fe.device_matrices import COARSEST_NODES, ODD
 
-#: the coarsest grid of a structural hierarchy: coarsen while a grid has more nodes (8x4 -> 4x2)
-COARSEST_NODES = 20
-#: odd element counts coarsen on non-nested grids (fe/multigrid.mesh_ladder): 580x290 -> 290x145 ->
-#: 145x73 -> ... -> 5x3 (18 MG-PCG iterations, docs/multigrid.md) where the nested ladder stopped at
-#: 290x145 (2.5e5 dofs for a host SuperLU once a cycle: the 580x290 bench row did not finish in 170 s)
-ODD = "coarsen"
 #: relative residual of the one-off SPD solves (initial equilibrium and accelerations): the initial
 #: accelerations are M^-1 of the equilibrium's residual, so that residual is taken to round-off
 STATIC_RTOL = 1e-13

@@ -83,7 +83,9 @@ class FlexiblePlate:
         """B_ij(q), shape (3, 3, nf)."""
         if self.products is not None:                # S_ij q = mask_i P_j(q), three device products
             pr = self.products
-            return self.B0 + pr.masks[:, None, :] * pr.directional(q)[None, :, :]
+            out = np.multiply(pr.masks[:, None, :], pr.directional(q)[None, :, :])
+            out += self.B0
+            return out
         out = self.B0.copy()
         for i in range(3):                 # S_ij q block by block (no stacked copy of the nine S_ij)
             for j in range(3):

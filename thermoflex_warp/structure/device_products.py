@@ -36,7 +36,7 @@ class PlateProducts:
         new = lambda: wp.zeros(nn, dtype=km.vec6d, device=self.device)
         self._x, self._y = new(), new()
         self._parts = [new() for _ in range(3)]
-        self._out = [new() for _ in range(3)]
+        self._out = wp.zeros((3, nn), dtype=km.vec6d, device=self.device)    # one copy back for the three
         self._kept = []                      # [(x, P)] most recent first
 
     def _upload(self, x):
@@ -52,10 +52,9 @@ class PlateProducts:
                 return P
         self._upload(x)
         km.split_directions(self._x, *self._parts)
-        P = np.empty((3, self.free.size))
         for j in range(3):
             wps.bsr_mv(self.Ms, self._parts[j], self._out[j], alpha=1.0, beta=0.0)
-            P[j] = self._out[j].numpy().ravel()[self.free]
+        P = self._out.numpy().reshape(3, -1)[:, self.free]
         self._kept = [(x.copy(), P)] + self._kept[:KEEP - 1]
         return P
 

@@ -2,7 +2,7 @@
 
 Kg(N) is linear in the membrane resultants N = (Nx, Ny, Nxy) [N/m] (kernels/plate.py), and every Kg of
 the full model is of element-constant resultants: the inertial prestress is ``sum_k c_k N_k`` over
-the twelve unit loads of the frame motion (structure/system.PlateStiffening), the thermal one the
+the twelve unit loads of the frame motion (structure/stiffening.PlateStiffening), the thermal one the
 membrane solution of the thermal load.  So a sum of geometric stiffnesses is the geometric stiffness of
 the summed resultants, ``Kg(N_1) + Kg(N_2) = Kg(N_1 + N_2)``, and a product ``Kg q`` needs one
 element kernel, one gather into a warp.sparse BSR matrix and one ``bsr_mv`` on the plate's device.

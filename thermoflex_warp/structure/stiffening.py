@@ -1,0 +1,203 @@
+"""Geometric stiffening of the plates: the quasi-static membrane prestress and its geometric stiffness.
+
+The bending dofs see Kg(N) with N the quasi-static membrane stress resultants of the in-plane inertial
+loads (frame acceleration, Euler, centrifugal: linear in a_P, w'_P and the six products W_ij of
+W = skew(w_P)^2) and, in the coupled model, of the thermal strain (docs/structure.md, 'Geometric
+stiffening').  Unit-load membrane solutions are precomputed (their element-constant resultants, and
+on first use their Kg on a union pattern); each step combines them.  The reduced model projects them
+on its modes (ReducedStiffening).  Moved from system.py (its size).
+"""
+import numpy as np
+import scipy.sparse as sp
+import warp as wp
+
+from ..fe import linalg
+from ..fe.assembly import PatternStack
+from .bodies import FlexiblePlate, ReducedPlate
+from ..rotations import skew, skew_square
+
+SYM_PAIRS = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
+
+
+#: relative residual of the membrane solves by MG-PCG (PlateStiffening.solve_membrane): the resultants N
+#: and so Kg to ~1e-12, far below the Newton's tolerance
+MEMBRANE_RTOL = 1e-12
+
+
+def membrane_multigrid(fe):
+    """The device V-cycle on the plate's constrained stiffness K (fe/device_matrices.py; the hierarchy of
+    the structure-Krylov backend, solvers/structural_krylov.py), for its membrane solves; None where
+    they stay SuperLU's: a laminate with B != 0 (a membrane load then bends the plate, the full K's
+    solution is not the membrane one), a mesh without a coarser grid, supports off the rule."""
+    from ..fe import multigrid as mg
+    from ..fe.device_matrices import COARSEST_NODES, ODD, PlateOperators
+    if fe.coupled or len(mg.mesh_ladder(fe.mesh, COARSEST_NODES, ODD)) < 2:
+        return None
+    if not np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free):
+        return None
+    import copy
+    with wp.ScopedDevice(fe.device):
+        K = PlateOperators(fe, mg.fixed_mask(fe.mesh, fe.root_inplane)).combine(np.zeros((6, 6)), 1.0)
+        return copy.copy(mg.plate_hierarchy(fe, COARSEST_NODES, ODD)).set_operator(K)
+
+
+class PlateStiffening:
+    """Unit-load geometric stiffness matrices of one plate (free dofs).  ``device_solve``: the membrane
+    solves by MG-PCG on the device where :func:`membrane_multigrid` applies (else SuperLU's factor)."""
+
+    def __init__(self, body: FlexiblePlate, device_solve=False):
+        fe = body.fe
+        self.body = body
+        dirs = fe.direction[fe.free]
+        self.mem = fe.free_groups()[1]                 # membrane dofs among the free ones
+        self._lu = None
+        #: the device V-cycle of the membrane solves (membrane_multigrid), None: SuperLU
+        self.multigrid = membrane_multigrid(fe) if device_solve else None
+        loads = []
+        for k in range(3):                              # frame acceleration a_P = e_k
+            loads.append(-body.Sbar[k])
+        for c in range(3):                              # Euler: w'_P = e_c -> body force -(e_c x rho)
+            E = skew(np.eye(3)[c])
+            loads.append(-np.einsum("ij,ijk->k", E, body.B0))
+        for i, j in SYM_PAIRS:                          # centrifugal: W_ij
+            E = np.zeros((3, 3))
+            E[i, j] = E[j, i] = 1.0
+            loads.append(-np.einsum("ij,ijk->k", E, body.B0))
+        #: element-constant membrane resultants (Nx, Ny, Nxy) [N/m] of each unit load, (12, ne, 3)
+        self.unit_N = []
+        for F in loads:
+            F = F.copy()
+            F[dirs == 2] = 0.0                          # only the in-plane components load the membrane
+            N = self._membrane_resultants(F[self.mem], thermal=False)
+            self.unit_N.append(np.zeros((fe.n_elements, 3)) if N is None else N.numpy()[:, 0, :].copy())
+        self.unit_N = np.array(self.unit_N)
+        self._unit = None
+
+    @property
+    def lu(self):
+        """SuperLU's factor of the free membrane stiffness K_mm, built on first use (the reduced model's
+        prestress operator solves many right-hand sides with it, prestress.py)."""
+        if self._lu is None:
+            self._lu = linalg.factorize(self.body.K[self.mem][:, self.mem].tocsc())
+        return self._lu
+
+    def solve_membrane(self, Fm):
+        """K_mm u_m = Fm (free membrane dofs): MG-PCG on the device with the whole constrained K and the
+        load on the membrane dofs (its bending part stays zero: B = 0, and the hierarchy's prolongations
+        and blocks keep the two apart), to MEMBRANE_RTOL; else, or if that fails, SuperLU."""
+        if self.multigrid is not None:
+            from ..fe import multigrid as mg
+            fe = self.body.fe
+            dofs = fe.free[self.mem]
+            full = np.zeros(fe.n)
+            full[dofs] = Fm
+            with wp.ScopedDevice(fe.device):
+                b = wp.array(full.reshape(-1, 6), dtype=mg.vec6d, device=fe.device)
+                x = wp.zeros_like(b)
+                its, res = mg.pcg(self.multigrid.levels[0].A, b, x, self.multigrid, MEMBRANE_RTOL, 1000)
+            if res <= MEMBRANE_RTOL:
+                self.membrane_iterations = its
+                return x.numpy().ravel()[dofs]
+            import warnings
+            warnings.warn(f"membrane MG-PCG stopped at a relative residual {res:.1e} after {its} iterations: "
+                          "SuperLU from here on")
+            self.multigrid = None
+        return self.lu.solve(Fm)
+
+    @property
+    def unit(self):
+        """The unit-load Kg (full free dofs) on their union pattern, built on first use (the full
+        model; the reduced one contracts unit_N with the mode products instead)."""
+        if self._unit is None:
+            fe = self.body.fe
+            Kgs = []
+            for N in self.unit_N:
+                Np = wp.array(np.repeat(N[:, None, :], fe.nq, axis=1), dtype=wp.float64, device=fe.device)
+                Kgs.append(fe.geometric_stiffness(Np, element_constant=True, free=True).tocsr())
+            self._unit = PatternStack(Kgs)
+        return self._unit
+
+    def _membrane_resultants(self, Fm, thermal):
+        """Device resultants (ne, nq, 3) of the membrane solve for the free membrane load Fm (None
+        for a zero mechanical load)."""
+        fe = self.body.fe
+        if not np.any(Fm) and not thermal:
+            return None
+        um = self.solve_membrane(Fm)
+        U = np.zeros(fe.n)
+        U[fe.free[self.mem]] = um
+        return fe.membrane_resultants(U, thermal=thermal)        # element-centre values, constant per element
+
+    def _kg_of_membrane_load(self, Fm, thermal):
+        fe = self.body.fe
+        N = self._membrane_resultants(Fm, thermal)
+        if N is None:
+            return sp.csr_matrix((self.body.nf, self.body.nf))
+        return fe.geometric_stiffness(N, element_constant=True, free=True).tocsr()
+
+    def coefficients(self, a_P, wd_P, w_P):
+        W = skew_square(w_P)
+        return np.concatenate([a_P, wd_P, [W[i, j] for i, j in SYM_PAIRS]])
+
+    def inertial(self, a_P, wd_P, w_P):
+        """Kg of the inertial membrane loads: the unit-load matrices combined by the frame motion."""
+        return self.unit.combine(self.coefficients(a_P, wd_P, w_P))
+
+    def inertial_resultants(self, a_P, wd_P, w_P) -> np.ndarray:
+        """(ne, 3) element-constant resultants [N/m] of the inertial membrane loads: the unit-load
+        resultants combined by the frame motion (Kg of them is :meth:`inertial`, Kg being linear in N)."""
+        return np.tensordot(self.coefficients(a_P, wd_P, w_P), self.unit_N, axes=1)
+
+    def thermal_resultants(self, f_free):
+        """Device resultants (ne, nq, 3) [N/m] of the thermal membrane state of the free-dof thermal
+        load f_free just computed by fe.thermal_load (the buffer is refreshed by the next call)."""
+        return self._membrane_resultants(f_free[self.mem], thermal=True)
+
+    def thermal(self, T):
+        """Kg of the thermal membrane state for the (T0, T1) field T of this plate (sets fe.NT)."""
+        fe = self.body.fe
+        return self.thermal_from_load(fe.thermal_load(T)[fe.free])
+
+    def thermal_from_load(self, f_free):
+        """Kg for the free-dof thermal load f_free just computed by fe.thermal_load (whose N_T it uses)."""
+        return self._kg_of_membrane_load(f_free[self.mem], thermal=True)
+
+
+class ReducedStiffening:
+    """The unit-load and thermal geometric stiffness of a plate projected on its reduced basis."""
+
+    def __init__(self, full: PlateStiffening, body: ReducedPlate):
+        from .prestress import ModePairs
+        self.full, self.body = full, body
+        self.coefficients = full.coefficients
+        self._prestress = None
+        if body.is_wing:                 # a wing: the unit Kg projected (the mode products are per plate)
+            P = body.Phi
+            self.pairs = None
+            self.unit = PatternStack([sp.csr_matrix(P.T @ (full.unit.combine(np.eye(12)[k]) @ P)) for k in range(12)])
+            return
+        self.pairs = ModePairs(full.body.fe, body.Phi)
+        # Phi^T Kg(N_k) Phi by contracting the element-constant unit resultants with the mode products
+        self.unit = PatternStack([sp.csr_matrix(K) for K in self.pairs.project_constant(full.unit_N)])
+
+    inertial = PlateStiffening.inertial          # the same combination, of the projected unit matrices
+
+    def thermal(self, T):
+        P = self.body.Phi
+        return sp.csr_matrix(P.T @ (self.full.thermal(T) @ P))
+
+    @property
+    def prestress(self):
+        """The thermal-prestress operator (prestress.py): exact, linear in T0, one product a step;
+        built on first use (runs without thermal loads never pay for it)."""
+        if self._prestress is None:
+            from .prestress import ReducedThermalPrestress
+            self._prestress = ReducedThermalPrestress(self.full, self.body, pairs=self.pairs)
+        return self._prestress
+
+    def thermal_fast(self, T):
+        """The same matrix as :meth:`thermal`, from the precomputed operator (T host or device; a
+        wing's: the projection of the full Kg, T its panels' host fields)."""
+        if self.pairs is None:
+            return self.thermal(T)
+        return self.prestress.matrix(T)
