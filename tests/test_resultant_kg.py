@@ -109,9 +109,18 @@ def test_membrane_multigrid_solves_equal_superlu():
     membrane dofs) against SuperLU's K_mm solve, for the twelve unit loads of the frame motion and a
     thermal load.  PCG stops at ||r|| <= rtol ||b||, so ||du||_2 <= ||K_mm^-1|| rtol ||b|| <= kappa_2(K_mm)
     rtol ||u||_2 (kappa_2 from the dense eigenvalues); the test allows 10 times that for the recursive
-    residual's round-off.  A laminate with B != 0 keeps SuperLU (a membrane load bends it)."""
+    residual's round-off.  The aluminium plate (B = 0) and the bundled sandwich (B != 0: K_mm with the
+    bending dofs held, as the host's)."""
     from thermoflex_warp.structure.stiffening import MEMBRANE_RTOL
     _, krylov = _models()
+    sandwich = load_case("sandwich-array").override({"plate.0.mesh": [8, 4], "solver.linear_solver": "krylov"})
+    coupled = build_model(sandwich, kind="coupled")
+    assert coupled.structure.bodies[0].fe.coupled
+    for model in (krylov, coupled):
+        _membrane_solves_equal(model, MEMBRANE_RTOL)
+
+
+def _membrane_solves_equal(krylov, rtol):
     stf = krylov.structure.stiff[0]
     assert stf.multigrid is not None
     Kmm = stf.body.K[stf.mem][:, stf.mem].toarray()
@@ -126,7 +135,4 @@ def test_membrane_multigrid_solves_equal_superlu():
         u_ref = stf.lu.solve(F)
         u = stf.solve_membrane(F)
         assert stf.multigrid is not None and stf.membrane_iterations > 1
-        assert np.linalg.norm(u - u_ref) <= 10 * kappa * MEMBRANE_RTOL * np.linalg.norm(u_ref)
-    sandwich = load_case("sandwich-array").override({"plate.0.mesh": [8, 4], "solver.linear_solver": "krylov"})
-    st = build_model(sandwich, kind="mechanical-only").structure
-    assert st.bodies[0].fe.coupled and st.stiff[0].multigrid is None
+        assert np.linalg.norm(u - u_ref) <= 10 * kappa * rtol * np.linalg.norm(u_ref)

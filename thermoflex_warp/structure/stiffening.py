@@ -25,19 +25,23 @@ MEMBRANE_RTOL = 1e-12
 
 
 def membrane_multigrid(fe):
-    """The device V-cycle on the plate's constrained stiffness K (fe/device_matrices.py; the hierarchy of
-    the structure-Krylov backend, solvers/structural_krylov.py), for its membrane solves; None where
-    they stay SuperLU's: a laminate with B != 0 (a membrane load then bends the plate, the full K's
-    solution is not the membrane one), a mesh without a coarser grid, supports off the rule."""
+    """The device V-cycle for the plate's membrane solves K_mm u_m = F_m (the stiffening's problem: the
+    bending dofs held), on the constrained K with every bending dof held by the identity trick,
+    blockdiag(I, K_mm) in the nodal layout (fe/device_matrices.py; the hierarchy of the structure-Krylov
+    backend, solvers/structural_krylov.py).  A laminate with B != 0 takes it too: its K_bm block is
+    held out with the bending dofs, as in the host's K_mm.  None where it does not apply (a mesh without
+    a coarser grid, supports off the rule): SuperLU then."""
     from ..fe import multigrid as mg
     from ..fe.device_matrices import COARSEST_NODES, ODD, PlateOperators
-    if fe.coupled or len(mg.mesh_ladder(fe.mesh, COARSEST_NODES, ODD)) < 2:
+    if len(mg.mesh_ladder(fe.mesh, COARSEST_NODES, ODD)) < 2:
         return None
     if not np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free):
         return None
     import copy
+    held = mg.fixed_mask(fe.mesh, fe.root_inplane)
+    held[:, :4] = True                                   # w and its slopes: the membrane problem alone
     with wp.ScopedDevice(fe.device):
-        K = PlateOperators(fe, mg.fixed_mask(fe.mesh, fe.root_inplane)).combine(np.zeros((6, 6)), 1.0)
+        K = PlateOperators(fe, held).combine(np.zeros((6, 6)), 1.0)
         return copy.copy(mg.plate_hierarchy(fe, COARSEST_NODES, ODD)).set_operator(K)
 
 
@@ -82,9 +86,9 @@ class PlateStiffening:
         return self._lu
 
     def solve_membrane(self, Fm):
-        """K_mm u_m = Fm (free membrane dofs): MG-PCG on the device with the whole constrained K and the
-        load on the membrane dofs (its bending part stays zero: B = 0, and the hierarchy's prolongations
-        and blocks keep the two apart), to MEMBRANE_RTOL; else, or if that fails, SuperLU."""
+        """K_mm u_m = Fm (free membrane dofs): MG-PCG on the device with blockdiag(I, K_mm)
+        (:func:`membrane_multigrid`; a right-hand side zero on the bending dofs keeps them zero), to
+        MEMBRANE_RTOL; else, or if that fails, SuperLU."""
         if self.multigrid is not None:
             from ..fe import multigrid as mg
             fe = self.body.fe
