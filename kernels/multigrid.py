@@ -116,3 +116,42 @@ def split_directions_kernel(x: wp.array(dtype=vec6d), ox: wp.array(dtype=vec6d),
 
 def split_directions(x, ox, oy, oz):
     wp.launch(split_directions_kernel, dim=x.shape[0], inputs=[x, ox, oy, oz], device=x.device)
+
+
+@wp.kernel
+def abs_blocks_kernel(values: wp.array(dtype=mat66d)):
+    """values = |values| entrywise."""
+    b = wp.tid()
+    v = values[b]
+    for i in range(6):
+        for j in range(6):
+            v[i, j] = wp.abs(v[i, j])
+    values[b] = v
+
+
+def abs_blocks(values):
+    wp.launch(abs_blocks_kernel, dim=values.shape[0], inputs=[values], device=values.device)
+
+
+@wp.kernel
+def scatter_column_kernel(X: wp.array2d(dtype=wp.float64), j: int, idx: wp.array(dtype=wp.int32),
+                          out: wp.array(dtype=wp.float64)):
+    """out[idx[i]] = X[i, j]: column j of a block onto its positions of a full vector."""
+    i = wp.tid()
+    out[idx[i]] = X[i, j]
+
+
+@wp.kernel
+def gather_column_kernel(y: wp.array(dtype=wp.float64), idx: wp.array(dtype=wp.int32), j: int,
+                         out: wp.array2d(dtype=wp.float64)):
+    """out[i, j] = y[idx[i]]."""
+    i = wp.tid()
+    out[i, j] = y[idx[i]]
+
+
+def scatter_column(X, j, idx, out):
+    wp.launch(scatter_column_kernel, dim=idx.shape[0], inputs=[X, int(j), idx, out], device=X.device)
+
+
+def gather_column(y, idx, j, out):
+    wp.launch(gather_column_kernel, dim=idx.shape[0], inputs=[y, idx, int(j), out], device=y.device)

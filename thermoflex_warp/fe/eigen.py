@@ -33,6 +33,7 @@ import warp as wp
 import warp.sparse as wps
 
 from . import multigrid as mg
+from ..kernels import multigrid as km
 
 #: the relative residual each wanted pair is taken to (eigenvalues to ~TOL^2)
 TOL = 1e-9
@@ -81,30 +82,50 @@ class PlateEigen:
                 self.mg = copy.copy(hierarchy).set_operator(self.K, host=Kc)
             self._x = wp.zeros(self.nn, dtype=mg.vec6d, device=device)
             self._y = wp.zeros(self.nn, dtype=mg.vec6d, device=device)
-        self._full = np.zeros(6 * self.nn)
-        #: operator applications (columns) of K, M and the cycle since construction
-        self.counts = {"K": 0, "M": 0, "T": 0}
+        #: operator applications (columns) of K, M, the cycle and |K| since construction
+        self.counts = {"K": 0, "M": 0, "T": 0, "A": 0}
+
+    @property
+    def Kabs(self):
+        """|K| entrywise (device BSR; the convergence test's round-off floor), made on first use."""
+        if getattr(self, "_Kabs", None) is None:
+            self._Kabs = wps.bsr_copy(self.K)
+            km.abs_blocks(self._Kabs.values)
+        return self._Kabs
 
     def _apply(self, kind, X, idx):
-        X = np.asarray(X)
-        out = np.empty_like(X)
+        """K, M, |K| or the cycle ("K", "M", "A", "T") on each column of the host block X (len(idx), c)
+        on the full-dof positions idx (a device int32 array): the block goes to the device once, each
+        column is scattered into and gathered from the nodal vectors there, the result comes back once
+        (per-column host fancy indexing of 1e6 entries was most of the 580x290 LOBPCG's host time)."""
+        X = np.ascontiguousarray(X, dtype=np.float64)
         with wp.ScopedDevice(self.device):
+            Xd = wp.array(X, dtype=wp.float64, device=self.device)
+            Yd = wp.empty_like(Xd)
+            xf = self._x.view(wp.float64).reshape((6 * self.nn,))
+            yf = self._y.view(wp.float64).reshape((6 * self.nn,))
+            A = {"K": self.K, "M": self.M}.get(kind) if kind != "A" else self.Kabs
+            self._x.zero_()                        # the positions off idx stay zero
             for j in range(X.shape[1]):
-                self._full[idx] = X[:, j]
-                self._x.assign(self._full.reshape(-1, 6))
+                km.scatter_column(Xd, j, idx, xf)
                 if kind == "T":
                     self.mg.apply(self._x, self._y)
                 else:
-                    wps.bsr_mv(self.K if kind == "K" else self.M, self._x, self._y, alpha=1.0, beta=0.0)
-                out[:, j] = self._y.numpy().ravel()[idx]
-        self._full[idx] = 0.0
+                    wps.bsr_mv(A, self._x, self._y, alpha=1.0, beta=0.0)
+                km.gather_column(yf, idx, j, Yd)
+            out = Yd.numpy()
         self.counts[kind] += X.shape[1]
         return out
 
     def operators(self, idx):
         """(K, M, T) as functions of a host block (len(idx), c) on the full-dof positions ``idx``."""
-        idx = np.asarray(idx)
+        idx = wp.array(np.asarray(idx).astype(np.int32), dtype=wp.int32, device=self.device)
         return tuple((lambda X, k=k: self._apply(k, X, idx)) for k in ("K", "M", "T"))
+
+    def abs_operator(self, idx):
+        """|K| as a function of a host block on the positions ``idx`` (on the device)."""
+        idx = wp.array(np.asarray(idx).astype(np.int32), dtype=wp.int32, device=self.device)
+        return lambda X: self._apply("A", X, idx)
 
     def coarse_start(self, idx, m, seed=0):
         """(len(idx), m): the lowest m modes of the coarsest grid's Galerkin pair on the positions of
@@ -226,8 +247,7 @@ def lowest(op: PlateEigen, idx, count, tol=TOL, maxiter=MAXITER, guard=GUARD):
         lam, V = sla.eigh(Kd, Md, subset_by_index=[0, count - 1])
         return lam, V, {"iterations": 0, "dense": True, "converged": True}
     K, M, T = op.operators(idx)
-    Ka = abs(op.Kh[idx][:, idx]).tocsr()
-    lam, V, info = lobpcg(K, M, T, op.coarse_start(idx, m), count, tol, maxiter, Kabs=lambda X: Ka @ X)
+    lam, V, info = lobpcg(K, M, T, op.coarse_start(idx, m), count, tol, maxiter, Kabs=op.abs_operator(idx))
     return lam, V, info
 
 
