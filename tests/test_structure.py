@@ -263,3 +263,21 @@ def test_scaled_newton_test_keeps_the_answer_of_the_old_test_with_elastic_motion
     dA = max(new.reach * np.abs(Aa - Ab).max() for (_, Aa), (_, Ab) in zip(got, old))
     print(f"d_max {dmax:.3e} m, bound {bound:.3e} m, max |dq| {dq:.3e} m, L max |dA| {dA:.3e} m")
     assert dq <= bound and dA <= bound
+
+
+@pytest.mark.parametrize("name,over", [("aluminium-plate", {"plate.0.mesh": [8, 4]}),
+                                       ("aluminium-plate", {"plate.0.mesh": [8, 4], "structure.modes": 5}),
+                                       ("two-wing-satellite", {}), ("two-wing-satellite", {"structure.modes": 4})])
+def test_tip_deflection_rows_equal_the_bfs_interpolation(name, over):
+    """Structure.tip_deflections by one precomputed row of each body's elastic coordinates equals the
+    BFS interpolation (fe/plate.bfs_value) of the expanded nodal field at the tip point: the same
+    16-term sum (times the modes for the reduced model), so to a few eps of max|w|; a plate, its
+    reduced model, a hinged two-panel wing and its reduced model."""
+    from thermoflex_warp.fe.plate import bfs_value
+    from thermoflex_warp.model import build_model
+    st = build_model(load_case(name).override(over), kind="mechanical-only").structure
+    q = np.random.default_rng(0).standard_normal(st.nf)
+    ref = np.array([bfs_value(m, U.ravel(), *m.tip_point) for m, U in zip(st.meshes, st.plate_fields(q))])
+    got = st.tip_deflections(q)
+    assert got.shape == ref.shape and np.abs(ref).min() > 1e-3
+    assert np.abs(got - ref).max() <= 64 * np.finfo(float).eps * np.abs(ref).max()

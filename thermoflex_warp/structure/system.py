@@ -472,8 +472,30 @@ class Structure:
         return np.array(forces), np.array(moments), np.array(hinges)
 
     def tip_deflections(self, q):
-        """Normal deflection w at each plate's free-edge midpoint [m, plate axes] (BFS interpolation)."""
-        return np.array([bfs_value(mesh, U.ravel(), *mesh.tip_point) for mesh, U in zip(self.meshes, self.plate_fields(q))])
+        """Normal deflection w at each plate's free-edge midpoint [m, plate axes] (BFS interpolation):
+        linear in q, so each plate's is one row of its body's elastic coordinates (:meth:`_tip_rows`,
+        built once), without the full nodal field (a 1e6-entry expansion a step at 580x290)."""
+        rows = self._tip_rows()
+        parts = self.split(q)
+        return np.array([row @ parts[k] for k, row in rows])
+
+    def _tip_rows(self):
+        """Per plate (case.plates order): (its body, the row r with w_tip = r . q_body), from the BFS
+        interpolation's 16 dof weights at the tip point mapped onto the body's elastic coordinates."""
+        if getattr(self, "_tips", None) is None:
+            rows = [None] * len(self.meshes)
+            for k, (lay, b) in enumerate(zip(self.layout, self.bodies)):
+                for j, p in enumerate(lay.plates):
+                    mesh = self.meshes[p]
+                    c = np.zeros(mesh.n_structural_dofs)
+                    e = mesh.tip_point[0]
+                    for dof in np.asarray(mesh.structural_element_dofs[e]):
+                        u = np.zeros(mesh.n_structural_dofs)
+                        u[dof] = 1.0
+                        c[dof] = bfs_value(mesh, u, *mesh.tip_point)
+                    rows[p] = (k, np.asarray(b.panel_project(j, c[None, :]))[0])
+            self._tips = rows
+        return self._tips
 
     def nodal_slopes_device(self, q, outs):
         """Fill the device arrays ``outs`` (one (n_nodes, 4) per plate) with the slope fields of q:
