@@ -83,7 +83,8 @@ class FlexiblePlate:
         """B_ij(q), shape (3, 3, nf)."""
         if self.products is not None:                # S_ij q = mask_i P_j(q), three device products
             pr = self.products
-            out = np.multiply(pr.masks[:, None, :], pr.directional(q)[None, :, :])
+            out = np.empty_like(self.B0, order="C")
+            np.multiply(pr.masks[:, None, :], pr.directional(q)[None, :, :], out=out)
             out += self.B0
             return out
         out = self.B0.copy()

@@ -54,7 +54,7 @@ class PlateProducts:
         km.split_directions(self._x, *self._parts)
         for j in range(3):
             wps.bsr_mv(self.Ms, self._parts[j], self._out[j], alpha=1.0, beta=0.0)
-        P = self._out.numpy().reshape(3, -1)[:, self.free]
+        P = np.take(self._out.numpy().reshape(3, -1), self.free, axis=1)     # C order (B's (3, 3, nf) too)
         self._kept = [(x.copy(), P)] + self._kept[:KEEP - 1]
         return P
 
