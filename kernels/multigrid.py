@@ -155,3 +155,44 @@ def scatter_column(X, j, idx, out):
 
 def gather_column(y, idx, j, out):
     wp.launch(gather_column_kernel, dim=idx.shape[0], inputs=[y, idx, int(j), out], device=y.device)
+
+
+@wp.kernel
+def block_dots_kernel(V: wp.array2d(dtype=vec6d), w: wp.array(dtype=vec6d), chunk: int,
+                      out: wp.array2d(dtype=wp.float64)):
+    """out[i, b] = sum over nodes t of chunk b of V[i, t] . w[t]: partial inner products of the rows
+    of V with w (summed on the host in a fixed order: deterministic, no atomics)."""
+    i, b = wp.tid()
+    n = w.shape[0]
+    lo = b * chunk
+    hi = wp.min(lo + chunk, n)
+    s = wp.float64(0.0)
+    for t in range(lo, hi):
+        s += wp.dot(V[i, t], w[t])
+    out[i, b] = s
+
+
+@wp.kernel
+def subtract_rows_kernel(V: wp.array2d(dtype=vec6d), h: wp.array(dtype=wp.float64), k: int,
+                         w: wp.array(dtype=vec6d)):
+    """w -= sum_{i < k} h[i] V[i]."""
+    t = wp.tid()
+    acc = w[t]
+    for i in range(k):
+        acc = acc - h[i] * V[i, t]
+    w[t] = acc
+
+
+#: nodes a thread sums in block_dots
+DOT_CHUNK = 256
+
+
+def row_dots(V, k, w, out):
+    """(k,) host array: the inner products of V[0..k-1] with w (``out`` a (>= k, nblocks) work array)."""
+    nb = out.shape[1]
+    wp.launch(block_dots_kernel, dim=(k, nb), inputs=[V, w, DOT_CHUNK, out], device=w.device)
+    return out.numpy()[:k].sum(axis=1)
+
+
+def subtract_rows(V, h, k, w):
+    wp.launch(subtract_rows_kernel, dim=w.shape[0], inputs=[V, h, int(k), w], device=w.device)

@@ -520,8 +520,10 @@ def _dot(a, b) -> float:
 def gmres(A: wps.BsrMatrix, b, x, M, rtol=1e-10, restart=30, maxiter=1000):
     """Right-preconditioned GMRES(restart) on A x = b (vec6d arrays, x the start, overwritten) for a
     nonsymmetric A, with ``M.apply(r, z)`` (any fixed preconditioner; the preconditioned directions
-    are kept, as in flexible GMRES, so the update needs no further cycle).  Modified Gram-Schmidt
-    Arnoldi on the device, Givens rotations of the small Hessenberg matrix on the host.  Stops when
+    are kept, as in flexible GMRES, so the update needs no further cycle).  Arnoldi by classical
+    Gram-Schmidt twice (CGS2: as stable as modified Gram-Schmidt, and each pass one batched reduction
+    over the basis instead of j + 1 synchronised dot products), Givens rotations of the small
+    Hessenberg matrix on the host.  Stops when
     the recursive residual |g_k| <= rtol ||b||_2 (as :func:`pcg`; a restart starts from the true
     residual).  Returns (iterations, true relative residual)."""
     bnorm = np.sqrt(_dot(b, b))
@@ -529,9 +531,13 @@ def gmres(A: wps.BsrMatrix, b, x, M, rtol=1e-10, restart=30, maxiter=1000):
         x.zero_()
         return 0, 0.0
     m = int(restart)
-    V = [wp.zeros_like(b) for _ in range(m + 1)]
+    n = b.shape[0]
+    Vb = wp.zeros((m + 1, n), dtype=vec6d, device=b.device)       # the Krylov basis as rows of one array
+    V = [Vb[i] for i in range(m + 1)]
     Z = [wp.zeros_like(b) for _ in range(m)]
     r = wp.zeros_like(b)
+    parts = wp.zeros((m + 1, (n + km.DOT_CHUNK - 1) // km.DOT_CHUNK), dtype=wp.float64, device=b.device)
+    hd = wp.zeros(m + 1, dtype=wp.float64, device=b.device)
     its = 0
     while True:
         wp.copy(r, b)
@@ -549,9 +555,11 @@ def gmres(A: wps.BsrMatrix, b, x, M, rtol=1e-10, restart=30, maxiter=1000):
             M.apply(V[j], Z[j])
             w = V[j + 1]
             wps.bsr_mv(A, Z[j], w, alpha=1.0, beta=0.0)
-            for i in range(j + 1):
-                H[i, j] = _dot(w, V[i])
-                km.axpy(V[i], w, -H[i, j])
+            for _ in range(2):           # classical Gram-Schmidt twice: one batched reduction a pass
+                h = km.row_dots(Vb, j + 1, w, parts)
+                hd.assign(np.concatenate([h, np.zeros(m + 1 - h.size)]))
+                km.subtract_rows(Vb, hd, j + 1, w)
+                H[:j + 1, j] += h
             hn = np.sqrt(_dot(w, w))
             H[j + 1, j] = hn
             if hn > 0.0:
