@@ -70,3 +70,24 @@ def test_kept_products_are_those_of_the_vector():
     y = xs[0].copy()
     y[3] += 1.0
     _close(p.mass(y), host.M_ff @ y, abs(host.M_ff) @ np.abs(y))
+    x = xs[1]                               # a kept vector changed in place: its new product, not the kept one
+    x[5] -= 2.0
+    _close(p.mass(x), host.M_ff @ x, abs(host.M_ff) @ np.abs(x))
+    assert np.abs(host.M_ff @ x - ref[1]).max() > 1e-6 * np.abs(ref[1]).max()
+
+
+def test_the_device_path_follows_the_krylov_backend():
+    """Structure.on_device only where the structure-Krylov solves apply (solvers/structural_krylov.
+    ineligible): a krylov case whose mesh has no coarser grid (4x2) keeps the host matrices, as do
+    "direct", the reduced model and a hinged wing."""
+    from thermoflex_warp.solvers import structural_krylov as sk
+    base = load_case("aluminium-plate")
+    for over in ({"plate.0.mesh": [4, 2]}, {"plate.0.mesh": [8, 4], "structure.modes": 3}):
+        st = build_model(base.override({**over, "solver.linear_solver": "krylov"}), kind="mechanical-only").structure
+        assert sk.ineligible(st) is not None and not st.on_device and not st.kg_resultants
+    wing = build_model(load_case("two-wing-satellite").override({"solver.linear_solver": "krylov"}),
+                       kind="mechanical-only").structure
+    assert not wing.on_device
+    st = build_model(base.override({"plate.0.mesh": [8, 4], "solver.linear_solver": "krylov"}),
+                     kind="mechanical-only").structure
+    assert sk.ineligible(st) is None and st.on_device and st.kg_resultants

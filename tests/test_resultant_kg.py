@@ -59,8 +59,9 @@ def test_inertial_kg_equals_the_unit_load_sum(two):
 
 def test_thermal_kg_and_sums_equal_the_host_matrices():
     """The thermal prestress of a (T0, T1) field: the device resultants' Kg equals the host path's
-    ``thermal_from_load`` (the same membrane solve, the same kernel; only the host copy left out),
-    and ``+``, ``-`` with another ResultantKg or a SciPy matrix give the host sums."""
+    ``thermal_from_load`` bit for bit (the same membrane solve, the same kernel on the same N: the
+    resultants are copied as 1 a + 0 a), and ``+``, ``-`` with another ResultantKg or a SciPy matrix
+    give the host sums (16 eps of the operands' max: one addition an entry)."""
     direct, krylov = _models()
     for st in krylov.structure.stiff:      # SuperLU's membrane solves, as the host path's (see below for MG's)
         st.multigrid = None
@@ -73,7 +74,7 @@ def test_thermal_kg_and_sums_equal_the_host_matrices():
     np.testing.assert_array_equal(f_k, f_d)
     scale = abs(Kd).max()
     assert scale > 0.0
-    assert abs(Kk.tocsr() - Kd).max() <= 16 * EPS * scale
+    assert abs(Kk.tocsr() - Kd).max() == 0.0
     st = krylov.structure
     Ki = st.geometric_stiffness(np.eye(3), np.zeros(3), np.array([0.0, 0.3, 0.1]), np.zeros(3))
     s = Kk + Ki
@@ -105,9 +106,9 @@ def test_plate_buffer_follows_its_owner():
 
 
 def test_membrane_multigrid_solves_equal_superlu():
-    """PlateStiffening.solve_membrane by MG-PCG on the device (the whole constrained K, the load on the
-    membrane dofs) against SuperLU's K_mm solve, for the twelve unit loads of the frame motion and a
-    thermal load.  PCG stops at ||r|| <= rtol ||b||, so ||du||_2 <= ||K_mm^-1|| rtol ||b|| <= kappa_2(K_mm)
+    """PlateStiffening.solve_membrane by MG-PCG on the device (on blockdiag(I, K_mm): the bending dofs
+    held, the load on the membrane dofs) against SuperLU's K_mm solve, for two unit loads of the frame
+    motion (x and y acceleration) and a thermal load.  PCG stops at ||r|| <= rtol ||b||, so ||du||_2 <= ||K_mm^-1|| rtol ||b|| <= kappa_2(K_mm)
     rtol ||u||_2 (kappa_2 from the dense eigenvalues); the test allows 10 times that for the recursive
     residual's round-off.  The aluminium plate (B = 0) and the bundled sandwich (B != 0: K_mm with the
     bending dofs held, as the host's)."""

@@ -38,6 +38,18 @@ ODD = "coarsen"
 SAME = (DOF_DIRECTION[:, None] == DOF_DIRECTION[None, :]).astype(float)
 
 
+def plate_ineligible(fe) -> str | None:
+    """Why a plate (PlateFE) has no structural multigrid hierarchy -- so neither the multigrid-Krylov
+    solves nor the rest of the device path apply to it -- or None where it has one."""
+    from . import multigrid as mg
+    if len(mg.mesh_ladder(fe.mesh, COARSEST_NODES, ODD)) < 2:
+        return (f"the {fe.mesh.nx} x {fe.mesh.ny} mesh has no coarser grid (the ladder coarsens down to "
+                f"{COARSEST_NODES} nodes)")
+    if not np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free):
+        return "its supports are not the multigrid's root rule"
+    return None
+
+
 def by_direction(X: np.ndarray) -> np.ndarray:
     """The 6 x 6 coefficients X[dir a, dir b] of a 3 x 3 matrix X over the directions."""
     return np.asarray(X, dtype=float)[np.ix_(DOF_DIRECTION, DOF_DIRECTION)]

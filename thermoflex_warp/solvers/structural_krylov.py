@@ -58,13 +58,9 @@ def ineligible(structure) -> str | None:
     for i, b in enumerate(structure.bodies):
         if getattr(b, "n_panels", 1) > 1 or not hasattr(b.fe, "mesh"):
             return f"body {i} is a hinged wing (panels sharing hinge dofs): not in this increment, direct solves"
-        fe = b.fe
-        ladder = mg.mesh_ladder(fe.mesh, COARSEST_NODES, ODD)
-        if len(ladder) < 2:
-            return (f"body {i}: the {fe.mesh.nx} x {fe.mesh.ny} mesh has no coarser grid (the ladder coarsens "
-                    f"down to {COARSEST_NODES} nodes): direct solves")
-        if not np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free):
-            return f"body {i}: its supports are not the multigrid's root rule: direct solves"
+        why = ko.plate_ineligible(b.fe)
+        if why is not None:
+            return f"body {i}: {why}: direct solves"
     return None
 
 

@@ -137,6 +137,8 @@ class ResultantKg:
         return np.concatenate([p.matvec(self, N, q[o[k]:o[k + 1]]) for k, (p, N) in enumerate(zip(self.plates, self.N))])
 
     def bsr(self, k) -> wps.BsrMatrix:
+        """Plate k's full-dof Kg as a device BSR matrix: the plate's shared buffer, valid until another
+        ResultantKg of that plate is used (copy it to keep it; the tangent's combination reads it at once)."""
         return self.plates[k].bsr(self, self.N[k])
 
     @property

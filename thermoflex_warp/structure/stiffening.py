@@ -19,8 +19,9 @@ from ..rotations import skew, skew_square
 SYM_PAIRS = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
 
 
-#: relative residual of the membrane solves by MG-PCG (PlateStiffening.solve_membrane): the resultants N
-#: and so Kg to ~1e-12, far below the Newton's tolerance
+#: relative residual of the membrane solves by MG-PCG (PlateStiffening.solve_membrane): the membrane
+#: displacements, so N and Kg, then differ from SuperLU's by at most kappa(K_mm) 1e-12 relative (the
+#: bound tests/test_resultant_kg.py checks), far below the Newton's tolerance
 MEMBRANE_RTOL = 1e-12
 
 
@@ -32,10 +33,8 @@ def membrane_multigrid(fe):
     held out with the bending dofs, as in the host's K_mm.  None where it does not apply (a mesh without
     a coarser grid, supports off the rule): SuperLU then."""
     from ..fe import multigrid as mg
-    from ..fe.device_matrices import COARSEST_NODES, ODD, PlateOperators
-    if len(mg.mesh_ladder(fe.mesh, COARSEST_NODES, ODD)) < 2:
-        return None
-    if not np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free):
+    from ..fe.device_matrices import COARSEST_NODES, ODD, PlateOperators, plate_ineligible
+    if plate_ineligible(fe) is not None:
         return None
     import copy
     held = mg.fixed_mask(fe.mesh, fe.root_inplane)

@@ -78,10 +78,13 @@ class Structure:
             d.aim(self.meshes[p0].C_BP, case.plates[p0].cell_face)
         #: the full model's sparse products on the device (device_products.py) and its geometric stiffness
         #: as membrane resultants there (ResultantKg, resultant_kg.py), where the structure's solves are
-        #: the device ones ("krylov") and every body a plate clamped to the hub; host SciPy matrices
-        #: otherwise (and the "direct" default)
+        #: the device ones ("krylov", every body a plate clamped to the hub with a multigrid hierarchy:
+        #: the conditions of solvers/structural_krylov.ineligible); host SciPy matrices otherwise (and the
+        #: "direct" default)
+        from ..fe.device_matrices import plate_ineligible
         self.on_device = (self.n_modes == 0 and case.solver.linear_solver == "krylov"
-                          and not any(b.is_wing or b.D_joint is not None for b in self.bodies))
+                          and not any(b.is_wing or b.D_joint is not None or plate_ineligible(b.fe) is not None
+                                      for b in self.bodies))
         self.kg_resultants = bool(self.stiffening) and self.on_device
         self._kg_plates = None
         if self.on_device:
