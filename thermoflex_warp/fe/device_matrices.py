@@ -42,12 +42,7 @@ def plate_ineligible(fe) -> str | None:
     """Why a plate (PlateFE) has no structural multigrid hierarchy -- so neither the multigrid-Krylov
     solves nor the rest of the device path apply to it -- or None where it has one."""
     from . import multigrid as mg
-    if len(mg.mesh_ladder(fe.mesh, COARSEST_NODES, ODD)) < 2:
-        return (f"the {fe.mesh.nx} x {fe.mesh.ny} mesh has no coarser grid (the ladder coarsens down to "
-                f"{COARSEST_NODES} nodes)")
-    if not np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free):
-        return "its supports are not the multigrid's root rule"
-    return None
+    return mg.plate_ineligible(fe, COARSEST_NODES, ODD)
 
 
 def by_direction(X: np.ndarray) -> np.ndarray:

@@ -53,12 +53,8 @@ def ineligible(fe) -> str | None:
     """Why the multigrid eigensolver does not apply to the plate ``fe``, or None where it does."""
     if getattr(fe, "support", "clamped") != "clamped" or not hasattr(fe, "mesh"):
         return "not a root-clamped plate (a wing panel): direct eigensolver"
-    if len(mg.mesh_ladder(fe.mesh, COARSEST_NODES, ODD)) < 2:
-        return (f"the {fe.mesh.nx} x {fe.mesh.ny} mesh has no coarser grid (the ladder coarsens down to "
-                f"{COARSEST_NODES} nodes): direct eigensolver")
-    if not np.array_equal(mg.free_dofs(fe.mesh, fe.root_inplane), fe.free):
-        return "its supports are not the multigrid's root rule: direct eigensolver"
-    return None
+    why = mg.plate_ineligible(fe, COARSEST_NODES, ODD)
+    return None if why is None else f"{why}: direct eigensolver"
 
 
 class PlateEigen:

@@ -452,6 +452,17 @@ class Multigrid:
         return self._graph or None
 
 
+def plate_ineligible(fe, coarsest_nodes, odd) -> str | None:
+    """Why a plate (PlateFE) has no multigrid hierarchy of this coarsest size and odd rule (a mesh with
+    no coarser grid, supports off the root rule), or None where it has one."""
+    if len(mesh_ladder(fe.mesh, coarsest_nodes, odd)) < 2:
+        return (f"the {fe.mesh.nx} x {fe.mesh.ny} mesh has no coarser grid (the ladder coarsens down to "
+                f"{coarsest_nodes} nodes)")
+    if not np.array_equal(free_dofs(fe.mesh, fe.root_inplane), fe.free):
+        return "its supports are not the multigrid's root rule"
+    return None
+
+
 def plate_hierarchy(fe, coarsest_nodes, odd) -> "Multigrid":
     """The grid ladder and prolongations of a PlateFE's mesh and supports on its device (no operator
     set), built once per (fe, coarsest_nodes, odd) and shared: ``copy.copy`` it and ``set_operator``."""
