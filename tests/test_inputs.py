@@ -339,3 +339,21 @@ def test_hypothesis_profile_follows_ci(env, derandomized):
                        env={**base, **env, "PYTHONPATH": os.pathsep.join([tests, base.get("PYTHONPATH", "")])})
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip().splitlines()[-1] == str(derandomized)
+
+
+def test_krylov_full_model_budget_holds_no_factor():
+    """The memory estimate of the full model with linear_solver = "krylov" on plates clamped to the
+    hub counts KRYLOV_BYTES_PER_DOF a structural dof (no sparse LU factor), the direct one
+    STRUCTURAL_BYTES_PER_DOF; the reduced model and a hinged wing (direct solves) keep the latter.
+    The difference is exactly (STRUCTURAL - KRYLOV) x structural dofs."""
+    from thermoflex_warp.config.budget import KRYLOV_BYTES_PER_DOF, STRUCTURAL_BYTES_PER_DOF
+    case = load_case(BUNDLED).override({"plate.0.mesh": [580, 290]})
+    direct = estimate(case, "coupled")
+    krylov = estimate(case.override({"solver.linear_solver": "krylov"}), "coupled")
+    assert direct.model_bytes - krylov.model_bytes == (STRUCTURAL_BYTES_PER_DOF - KRYLOV_BYTES_PER_DOF) * direct.structural_dofs
+    assert krylov.model_bytes < 10 * 2 ** 30 < direct.model_bytes      # measured 5.6 GB on the GPU machine's host
+    reduced = case.override({"solver.linear_solver": "krylov", "structure.modes": 20})
+    assert estimate(reduced, "coupled").model_bytes == direct.model_bytes
+    wing = load_case("two-wing-satellite")
+    assert (estimate(wing.override({"solver.linear_solver": "krylov"}), "coupled").model_bytes
+            == estimate(wing, "coupled").model_bytes)

@@ -25,6 +25,12 @@ factor); thermal-only 128x64 / 256x128 took 3.5-4.6 kB per thermal dof; a record
 file).  Reduced models (``structure.modes > 0``) build the full plate operators for their
 modes, so they count as full.  The factors round up; the estimate is within a factor ~1.5 for
 these meshes and is meant to refuse runs that cannot fit, not to size a machine exactly.
+The full model with ``[solver] linear_solver = "krylov"`` on plates clamped to the hub (no
+[[wing]]: a hinged wing falls back to the direct solves) holds no factor: its host memory is the
+operators on their patterns and the Newton's dense (3, 3, nf) work arrays, ``KRYLOV_BYTES_PER_DOF``
+a structural dof (measured: 5.59 GB peak at 580x290, 1.01e6 structural and 3.4e5 thermal dofs, on
+the GPU machine's host, 2026-12-22: 3.6 kB a structural dof above the base and thermal terms; the
+factor takes 6 kB).
 
 Limits: ``MAX_STEPS`` steps, ``MAX_RECORDS`` records, and the memory estimate against the
 memory available now (``/proc/meminfo`` MemAvailable, else ``os.sysconf`` available pages,
@@ -48,6 +54,7 @@ MAX_STEPS = 10_000_000
 MAX_RECORDS = 1_000_000
 BASE_BYTES = 300 * 2 ** 20
 STRUCTURAL_BYTES_PER_DOF = 24 * 1024
+KRYLOV_BYTES_PER_DOF = 6 * 1024
 THERMAL_BYTES_PER_DOF = 5 * 1024
 RECORD_BYTES = 2 * 1024
 RECORD_BYTES_PER_PLATE = 1024
@@ -202,7 +209,10 @@ def estimate(case, kind="coupled", t_end=None, t0=0.0, available=None) -> Budget
         if case.output.fields:
             per += FIELD_BYTES_PER_VALUE * field_values
         rec_bytes = records * per
-    model = BASE_BYTES + STRUCTURAL_BYTES_PER_DOF * nS + THERMAL_BYTES_PER_DOF * nT
+    device_path = (case.solver.linear_solver == "krylov" and int(case.structure.modes) == 0
+                   and all(lay.simple for lay in case.layout()))
+    model = (BASE_BYTES + (KRYLOV_BYTES_PER_DOF if device_path else STRUCTURAL_BYTES_PER_DOF) * nS
+             + THERMAL_BYTES_PER_DOF * nT)
     return Budget(case, kind, dt, float(t0), None if t_end is None else float(t_end), steps, records,
                   nT, nS, nnz, model, rec_bytes, available_memory() if available is None else int(available))
 
