@@ -38,6 +38,22 @@ ODD = "coarsen"
 SAME = (DOF_DIRECTION[:, None] == DOF_DIRECTION[None, :]).astype(float)
 
 
+def nodal_vector(x, free, n, out=None, device=None) -> wp.array:
+    """The vector x of the positions ``free`` as a device vec6d nodal vector of n dofs (zero
+    elsewhere): written into ``out`` if given, else a new array on ``device``."""
+    full = np.zeros(n)
+    full[free] = x
+    if out is None:
+        return wp.array(full.reshape(-1, 6), dtype=km.vec6d, device=device)
+    out.assign(full.reshape(-1, 6))
+    return out
+
+
+def free_part(y, free) -> np.ndarray:
+    """The free-dof entries (host) of the device vec6d nodal vector y."""
+    return y.numpy().ravel()[free]
+
+
 def plate_ineligible(fe) -> str | None:
     """Why a plate (PlateFE) has no structural multigrid hierarchy -- so neither the multigrid-Krylov
     solves nor the rest of the device path apply to it -- or None where it has one."""

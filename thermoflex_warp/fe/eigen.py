@@ -100,7 +100,7 @@ class PlateEigen:
             Yd = wp.empty_like(Xd)
             xf = self._x.view(wp.float64).reshape((6 * self.nn,))
             yf = self._y.view(wp.float64).reshape((6 * self.nn,))
-            A = {"K": self.K, "M": self.M}.get(kind) if kind != "A" else self.Kabs
+            A = self.Kabs if kind == "A" else (self.M if kind == "M" else self.K)     # (unused for "T")
             self._x.zero_()                        # the positions off idx stay zero
             for j in range(X.shape[1]):
                 km.scatter_column(Xd, j, idx, xf)
@@ -113,15 +113,11 @@ class PlateEigen:
         self.counts[kind] += X.shape[1]
         return out
 
-    def operators(self, idx):
-        """(K, M, T) as functions of a host block (len(idx), c) on the full-dof positions ``idx``."""
+    def operators(self, idx, kinds=("K", "M", "T")):
+        """The operators ``kinds`` ("K", "M", "T" the cycle, "A" |K|) as functions of a host block
+        (len(idx), c) on the full-dof positions ``idx`` (uploaded once for all of them)."""
         idx = wp.array(np.asarray(idx).astype(np.int32), dtype=wp.int32, device=self.device)
-        return tuple((lambda X, k=k: self._apply(k, X, idx)) for k in ("K", "M", "T"))
-
-    def abs_operator(self, idx):
-        """|K| as a function of a host block on the positions ``idx`` (on the device)."""
-        idx = wp.array(np.asarray(idx).astype(np.int32), dtype=wp.int32, device=self.device)
-        return lambda X: self._apply("A", X, idx)
+        return tuple((lambda X, k=k: self._apply(k, X, idx)) for k in kinds)
 
     def coarse_start(self, idx, m, seed=0):
         """(len(idx), m): the lowest m modes of the coarsest grid's Galerkin pair on the positions of
@@ -242,8 +238,8 @@ def lowest(op: PlateEigen, idx, count, tol=TOL, maxiter=MAXITER, guard=GUARD):
         Kd, Md = op.Kh[idx][:, idx].toarray(), op.Mh[idx][:, idx].toarray()
         lam, V = sla.eigh(Kd, Md, subset_by_index=[0, count - 1])
         return lam, V, {"iterations": 0, "dense": True, "converged": True}
-    K, M, T = op.operators(idx)
-    lam, V, info = lobpcg(K, M, T, op.coarse_start(idx, m), count, tol, maxiter, Kabs=op.abs_operator(idx))
+    K, M, T, Kabs = op.operators(idx, ("K", "M", "T", "A"))
+    lam, V, info = lobpcg(K, M, T, op.coarse_start(idx, m), count, tol, maxiter, Kabs=Kabs)
     return lam, V, info
 
 

@@ -105,12 +105,10 @@ class PlateBlock:
         return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
 
     def to_device(self, b):
-        full = np.zeros(6 * self.n_nodes)
-        full[self.free] = b
-        return wp.array(full.reshape(-1, 6), dtype=mg.vec6d, device=self.device)
+        return ko.nodal_vector(b, self.free, 6 * self.n_nodes, device=self.device)
 
     def from_device(self, x):
-        return x.numpy().ravel()[self.free]
+        return ko.free_part(x, self.free)
 
 
 class KrylovStructure:

@@ -16,6 +16,7 @@ import numpy as np
 import warp as wp
 import warp.sparse as wps
 
+from ..fe.device_matrices import free_part, nodal_vector
 from ..kernels import multigrid as km
 
 #: how many recent vectors' directional products a plate keeps (q, q', a of an iteration)
@@ -40,9 +41,7 @@ class PlateProducts:
         self._kept = []                      # [(x, P)] most recent first
 
     def _upload(self, x):
-        full = np.zeros(self.n)
-        full[self.free] = x
-        self._x.assign(full.reshape(-1, 6))
+        nodal_vector(x, self.free, self.n, self._x)
 
     def directional(self, x) -> np.ndarray:
         """(3, nf): P_j = Ms (mask_j x) on the free rows, so that S_ij x = mask_i P_j."""
@@ -66,7 +65,7 @@ class PlateProducts:
         """K x (free dofs)."""
         self._upload(np.asarray(x, dtype=float))
         wps.bsr_mv(self.K, self._x, self._y, alpha=1.0, beta=0.0)
-        return self._y.numpy().ravel()[self.free]
+        return free_part(self._y, self.free)
 
 
 class DeviceMass:

@@ -25,6 +25,7 @@ import scipy.sparse as sp
 import warp as wp
 import warp.sparse as wps
 
+from ..fe.device_matrices import free_part, nodal_vector
 from ..kernels import multigrid as km
 from ..kernels import plate as kp
 
@@ -74,11 +75,9 @@ class PlateKg:
 
     def matvec(self, owner, N, q) -> np.ndarray:
         """Kg(N) q for the plate's free-dof vector q (host), on the device."""
-        full = np.zeros(self.n)
-        full[self.free] = q
-        self._x.assign(full.reshape(-1, 6))
+        nodal_vector(q, self.free, self.n, self._x)
         wps.bsr_mv(self.bsr(owner, N), self._x, self._y, alpha=1.0, beta=0.0)
-        return self._y.numpy().ravel()[self.free]
+        return free_part(self._y, self.free)
 
     def host(self, N) -> sp.csr_matrix:
         """The free-dof Kg(N) on the host (PlateFE.geometric_stiffness's)."""

@@ -91,16 +91,15 @@ class PlateStiffening:
         if self.multigrid is not None:
             from ..fe import multigrid as mg
             fe = self.body.fe
+            from ..fe.device_matrices import free_part, nodal_vector
             dofs = fe.free[self.mem]
-            full = np.zeros(fe.n)
-            full[dofs] = Fm
             with wp.ScopedDevice(fe.device):
-                b = wp.array(full.reshape(-1, 6), dtype=mg.vec6d, device=fe.device)
+                b = nodal_vector(Fm, dofs, fe.n, device=fe.device)
                 x = wp.zeros_like(b)
                 its, res = mg.pcg(self.multigrid.levels[0].A, b, x, self.multigrid, MEMBRANE_RTOL, 1000)
             if res <= MEMBRANE_RTOL:
                 self.membrane_iterations = its
-                return x.numpy().ravel()[dofs]
+                return free_part(x, dofs)
             import warnings
             warnings.warn(f"membrane MG-PCG stopped at a relative residual {res:.1e} after {its} iterations: "
                           "SuperLU from here on")
