@@ -1,21 +1,27 @@
 """Vector kernels of the device-resident thermal Newton step (one dof or one nonzero per thread).
 
 All float64; used by ``thermoflex_warp/solvers/thermal_krylov.py`` on "cpu" and "cuda:0" alike.
+The step's scalars come in one device array ``coef`` (:data:`COEF`), not as kernel arguments, so
+that a captured CUDA graph of the Newton iteration serves every step (a run's step sizes differ in
+their last bits: t_{k+1} - t_k of the absolute grid).
 """
 import warp as wp
 
 wp.set_module_options({"enable_backward": False})
 
+#: the entries of ``coef``: dt, alpha_m, alpha_f, gamma, alpha_f gamma dt, gamma dt
+COEF = ("dt", "alpha_m", "alpha_f", "gamma", "af_g_dt", "g_dt")
+
 
 @wp.kernel
 def alpha_states_kernel(
     T_n: wp.array(dtype=wp.float64), V_n: wp.array(dtype=wp.float64), V1: wp.array(dtype=wp.float64),
-    dt: wp.float64, alpha_m: wp.float64, alpha_f: wp.float64, gamma: wp.float64,
-    T_af: wp.array(dtype=wp.float64), V_am: wp.array(dtype=wp.float64),
+    coef: wp.array(dtype=wp.float64), T_af: wp.array(dtype=wp.float64), V_am: wp.array(dtype=wp.float64),
 ):
     """T_{n+af} = T_n + af dt ((1 - g) V_n + g V_{n+1});  V_{n+am} = V_n + am (V_{n+1} - V_n)."""
     i = wp.tid()
     one = wp.float64(1.0)
+    dt, alpha_m, alpha_f, gamma = coef[0], coef[1], coef[2], coef[3]
     T_af[i] = T_n[i] + alpha_f * dt * ((one - gamma) * V_n[i] + gamma * V1[i])
     V_am[i] = V_n[i] + alpha_m * (V1[i] - V_n[i])
 
@@ -36,20 +42,23 @@ def newton_rhs_kernel(
 @wp.kernel
 def newton_values_kernel(
     C: wp.array(dtype=wp.float64), K: wp.array(dtype=wp.float64), J: wp.array(dtype=wp.float64),
-    cm: wp.float64, ck: wp.float64, out: wp.array(dtype=wp.float64),
+    coef: wp.array(dtype=wp.float64), out: wp.array(dtype=wp.float64),
 ):
-    """Nonzeros of the Newton matrix cm C + ck (K + J) on the common pattern."""
+    """Nonzeros of the Newton matrix cm C + ck (K + J) on the common pattern (cm = alpha_m,
+    ck = alpha_f gamma dt)."""
     k = wp.tid()
+    cm, ck = coef[1], coef[4]
     out[k] = cm * C[k] + ck * (K[k] + J[k])
 
 
 @wp.kernel
 def update_change_kernel(
     V1: wp.array(dtype=wp.float64), dV: wp.array(dtype=wp.float64), scale: wp.array(dtype=wp.float64),
-    factor: wp.float64, change: wp.array(dtype=wp.float64), bad: wp.array(dtype=wp.int32),
+    coef: wp.array(dtype=wp.float64), change: wp.array(dtype=wp.float64), bad: wp.array(dtype=wp.int32),
 ):
-    """V1 += dV and change = max |scale factor dV| (max is order-independent: deterministic)."""
+    """V1 += dV and change = max |scale gamma dt dV| (max is order-independent: deterministic)."""
     i = wp.tid()
+    factor = coef[5]
     V1[i] = V1[i] + dV[i]
     c = wp.abs(scale[i] * factor * dV[i])
     if wp.isfinite(c):

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
+from conftest import requires_cuda
 from thermoflex_warp import load_case
 from thermoflex_warp.model import build_model
 from thermoflex_warp.simulation import Simulation
@@ -192,3 +193,30 @@ def test_krylov_thermal_only_run_matches_direct():
         a, b = r["direct"][name], r["krylov"][name]
         assert np.max(np.abs(a - b)) <= 10 * TOL * max(np.max(np.abs(r["direct"]["temperature_max"])), 1.0), name
     assert np.ptp(r["direct"]["tip_temperature_mean"]) > 1.0          # the arc does heat the plate
+
+
+@requires_cuda
+def test_newton_iteration_as_a_cuda_graph_equals_the_launches(monkeypatch):
+    """On CUDA the thermal Newton iteration is captured once as a graph (thermal_krylov.GRAPHS) and
+    replayed for every later iteration and step: the same kernels on the same arrays with the step's
+    scalars read from a device array, and the CG's loop a conditional node that stops at the same
+    iteration, so the steps equal the plain launches' bit for bit, also where the step sizes differ
+    in their last bits (the absolute time grid) and the fluxes change each step (the penumbra)."""
+    from thermoflex_warp.solvers import thermal_krylov as tk
+    grid = 25.0 + 0.05 * np.arange(5)
+    out = {}
+    for graphs in (False, True):
+        monkeypatch.setattr(tk, "GRAPHS", graphs)
+        sim = _thermal_sim("cuda:0")
+        kr, fl = sim.krylov(), sim.fluxes()
+        T, V, rows = sim.T, sim.V, []
+        for k in range(4):
+            T, V, it = kr(T, V, grid[k], grid[k + 1] - grid[k], fl, tol=TOL)
+            rows.append((T.copy(), V.copy(), it, kr.last_cg_iterations))
+        assert kr.krylov.graphed() == graphs
+        assert kr.krylov.captures == (1 if graphs else 0)     # one flux buffer: one capture serves all steps
+        out[graphs] = rows
+    for (Tp, Vp, itp, cgp), (Tg, Vg, itg, cgg) in zip(out[False], out[True]):
+        assert np.array_equal(Tp, Tg) and np.array_equal(Vp, Vg)
+        assert itp == itg and cgp == cgg
+    assert not np.array_equal(out[True][0][0], out[True][-1][0])

@@ -18,7 +18,19 @@ parity test bounds the difference.  Per Newton iteration only three scalars cros
 (the correction's size, a non-finite flag and the CG iteration count); the step's result is
 copied to the host once.  On CUDA with conditional graph nodes the CG loop is one graph with its
 convergence test on the device (``check_every = 0``); elsewhere the host tests every 10 iterations.
+
+On CUDA with conditional graph nodes the whole Newton iteration (the alpha-level states, the
+radiation kernels and their gathers, the residual, the Newton matrix's values, the Jacobi
+diagonal, the CG loop and the correction's update) is captured once as one CUDA graph and replayed
+for every later iteration (:data:`GRAPHS`): a kernel's scalar arguments are baked into the graph, so
+the step's scalars (dt, alpha_m, alpha_f, gamma and their products) are read from a device array
+(``coef``, kernels/vector.COEF) written before each replay, and the graph is keyed by the flux
+buffers it reads, captured again when they change.  The CG's own while-loop is then a conditional node inside that graph,
+so Warp does not build and free a graph per CG call.  The replay runs the same kernels, in the
+same order, on the same arrays, so it equals the plain launches bit for bit (the CUDA test).
 """
+from contextlib import contextmanager
+
 import numpy as np
 import warp as wp
 import warp.optim.linear as wpl
@@ -27,6 +39,14 @@ import warp.sparse as wps
 from ..kernels import vector as kv
 from ..timing import timed
 from .integrator import non_finite_residual
+
+#: capture the Newton iteration as one CUDA graph where the device supports conditional nodes
+GRAPHS = True
+
+
+@contextmanager
+def _untimed():
+    yield
 
 
 class KrylovLinear:
@@ -76,6 +96,7 @@ class KrylovLinear:
             self.R, self.b, self.dV, self.r_rad = wp.zeros(n, **d), wp.zeros(n, **d), wp.zeros(n, **d), wp.zeros(n, **d)
             self.dinv = wp.zeros(n, **d)
             self.change = wp.zeros(1, **d)
+            self.coef = wp.zeros(len(kv.COEF), **d)
             self.bad = wp.zeros(1, dtype=wp.int32, device=device)
             dev = wp.get_device(device)
             self.M = wpl.LinearOperator((n, n), wp.float64, dev, self._jacobi)
@@ -85,6 +106,8 @@ class KrylovLinear:
             self.device_loop = bool(dev.is_cuda and wp.is_conditional_graph_supported())
             self.cg = wpl.cg(self.A, self.b, self.dV, tol=self.rtol, atol=1e-300, maxiter=max_cg or max(n, 50),
                              M=self.M, check_every=0 if self.device_loop else 10, run=False)
+        self._graph, self._graph_key, self._cg_it = None, None, None
+        self.captures = 0                   # graphs captured (one per distinct set of flux buffers)
         self._src, self._res = [None, None], [None, None]
         self.fluxes_at = None               # t -> device fluxes of the step being taken
         self.last_cg_iterations = 0
@@ -147,6 +170,10 @@ class KrylovLinear:
         self.am, self.af, self.g = scheme.alpha_m, scheme.alpha_f, scheme.gamma
         self.dt, self.step_index = dt, step_index
         self.t_af = t + self.af * dt
+        af, g = self.af, self.g
+        # the step's scalars, as the kernels read them (kernels/vector.COEF): bit-equal to the products
+        # formed on the host before (af * g * dt, g * dt)
+        self.coef.assign(np.array([dt, self.am, af, g, af * g * dt, g * dt], dtype=np.float64))
         self._load(T, V)
         if V_guess is None:
             wp.copy(self.V1, self.V_n)
@@ -158,30 +185,58 @@ class KrylovLinear:
         self.cg_total = 0
         return max(float(self.change.numpy()[0]), 1.0)
 
-    def iterate(self):
-        am, af, g, dt = self.am, self.af, self.g, self.dt
+    def _iteration(self, timing=True):
+        """The device work of one Newton iteration (no host reads): the correction dV, V1 += dV, and
+        on the device the correction's size (``change``), a non-finite flag (``bad``) and the CG
+        iteration count (``_cg_it``).  ``timing``: charge the radiation and the solve to their
+        timers (off while capturing: a timer synchronises the device)."""
         dev, n = self.device, self.n
-        wp.launch(kv.alpha_states_kernel, dim=n, inputs=[self.T_n, self.V_n, self.V1, float(dt), am, af, g,
-                                                          self.T_af, self.V_am], device=dev)
-        self._radiation(self.fluxes)
-        with timed("solve"):
+        wp.launch(kv.alpha_states_kernel, dim=n, inputs=[self.T_n, self.V_n, self.V1, self.coef, self.T_af, self.V_am],
+                  device=dev)
+        with timed("assembly") if timing else _untimed():
+            self._radiation(self.fluxes)
+        with timed("solve") if timing else _untimed():
             wps.bsr_mv(self.Cm, self.V_am, self.R, alpha=1.0, beta=0.0)
             wps.bsr_mv(self.Km, self.T_af, self.R, alpha=1.0, beta=1.0)
             self.bad.zero_()
             wp.launch(kv.newton_rhs_kernel, dim=n, inputs=[self.R, self.r_rad, self.f_root, self.b, self.bad],
                       device=dev)
             wp.launch(kv.newton_values_kernel, dim=self.J_vals.shape[0],
-                      inputs=[self.C_vals, self.K_vals, self.J_vals, am, af * g * dt, self.A.values], device=dev)
+                      inputs=[self.C_vals, self.K_vals, self.J_vals, self.coef, self.A.values], device=dev)
             wp.launch(kv.inverse_diagonal_kernel, dim=n, inputs=[self.A.values, self.diag_index, self.dinv],
                       device=dev)
             self.dV.zero_()
-            cg_it, _, _ = self.cg()
+            self._cg_it, _, _ = self.cg()
             self.change.zero_()
             wp.launch(kv.update_change_kernel, dim=n,
-                      inputs=[self.V1, self.dV, self.scale, g * dt, self.change, self.bad], device=dev)
-            change, bad = float(self.change.numpy()[0]), int(self.bad.numpy()[0])
-            # the device loop returns its iteration count as a device array (read after the sync above)
-            self.cg_total += int(cg_it.numpy()[0]) if isinstance(cg_it, wp.array) else int(cg_it)
+                      inputs=[self.V1, self.dV, self.scale, self.coef, self.change, self.bad], device=dev)
+
+    def _replay(self):
+        """Run :meth:`_iteration` as the kept CUDA graph (captured on first use and whenever its key,
+        the scheme's scalars, dt and the flux buffers, changed)."""
+        key = tuple((f.ptr, f.shape) for f in self.fluxes)
+        if self._graph is None or key != self._graph_key:
+            self._graph = None
+            with wp.ScopedCapture(device=self.device) as capture:
+                self._iteration(timing=False)
+            self._graph, self._graph_key = capture.graph, key
+            self.captures += 1
+        with timed("solve"):
+            wp.capture_launch(self._graph)
+
+    def graphed(self):
+        """True where the iteration runs as one CUDA graph (CUDA, conditional graph nodes, :data:`GRAPHS`)."""
+        return bool(GRAPHS and self.device_loop)
+
+    def iterate(self):
+        if self.graphed():
+            self._replay()
+        else:
+            self._iteration()
+        change, bad = float(self.change.numpy()[0]), int(self.bad.numpy()[0])
+        # the device loop returns its iteration count as a device array (read after the sync above)
+        cg_it = self._cg_it
+        self.cg_total += int(cg_it.numpy()[0]) if isinstance(cg_it, wp.array) else int(cg_it)
         if bad:
             raise non_finite_residual(self.t_af, self.step_index)
         return change
