@@ -74,6 +74,32 @@ def abs_max_kernel(x: wp.array(dtype=wp.float64), scale: wp.array(dtype=wp.float
 
 
 @wp.kernel
+def status_kernel(change: wp.array(dtype=wp.float64), bad: wp.array(dtype=wp.int32), iterations: wp.array(dtype=wp.int32),
+                  out: wp.array(dtype=wp.float64)):
+    """out = (change, non-finite flag, CG iterations): one host read per Newton iteration."""
+    out[0] = change[0]
+    out[1] = wp.float64(bad[0])
+    out[2] = wp.float64(iterations[0])
+
+
+@wp.kernel
+def pass_change_kernel(T1: wp.array(dtype=wp.float64), T0: wp.array(dtype=wp.float64),
+                       scale: wp.array(dtype=wp.float64), out: wp.array(dtype=wp.float64)):
+    """out[0] = max |scale (T1 - T0)|, out[1] = max |scale T1| (a non-finite value counts as +inf,
+    so that it never passes a convergence test)."""
+    i = wp.tid()
+    d = wp.abs(scale[i] * (T1[i] - T0[i]))
+    a = wp.abs(scale[i] * T1[i])
+    inf = wp.float64(wp.inf)
+    if not wp.isfinite(d):
+        d = inf
+    if not wp.isfinite(a):
+        a = inf
+    wp.atomic_max(out, 0, d)
+    wp.atomic_max(out, 1, a)
+
+
+@wp.kernel
 def lerp_kernel(a: wp.array(dtype=wp.float64), b: wp.array(dtype=wp.float64), w: wp.float64,
                 out: wp.array(dtype=wp.float64)):
     """out = a + w (b - a)."""

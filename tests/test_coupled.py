@@ -98,8 +98,8 @@ def test_later_passes_start_the_thermal_newton_from_the_previous_pass():
         def __getattr__(self, name):
             return getattr(self.inner, name)
 
-        def __call__(self, T, V, t, dt, fluxes_at, step_index=None, V_guess=None):
-            out = self.inner(T, V, t, dt, fluxes_at, step_index=step_index, V_guess=V_guess)
+        def __call__(self, T, V, t, dt, fluxes_at, step_index=None, V_guess=None, **kw):
+            out = self.inner(T, V, t, dt, fluxes_at, step_index=step_index, V_guess=V_guess, **kw)
             calls.append((V_guess, out[1], out[2]))
             return out
     sim.solver.thermal = Spy(sim.solver.thermal)

@@ -220,3 +220,48 @@ def test_newton_iteration_as_a_cuda_graph_equals_the_launches(monkeypatch):
         assert np.array_equal(Tp, Tg) and np.array_equal(Vp, Vg)
         assert itp == itg and cgp == cgg
     assert not np.array_equal(out[True][0][0], out[True][-1][0])
+
+
+def test_coupled_passes_keep_the_temperatures_on_the_device(monkeypatch):
+    """solvers.coupled with the Krylov solve: a pass's T_{n+1}, V_{n+1} stay on the device and the
+    passes' test max|scale (T1 - T1_prev)| <= tol max(max|scale T1|, 1 K) is evaluated there
+    (thermal_krylov.pass_change, one read).  It applies the same IEEE operations as the host test
+    (a difference, a product, an absolute value, an exact maximum), and the next pass starts from
+    the same V_{n+1}, so the run equals the one that copies every pass's result to the host, bit for
+    bit; the full model's feedback makes the steps take several passes, so the test is exercised."""
+    case = load_case("aluminium-plate").override({"plate.0.mesh": [8, 4], "coupling.model": "full",
+                                                 "attitude.angular_velocity": [0.0, 0.03, 0.01],
+                                                 "solver.linear_solver": "krylov"})
+    runs = {}
+    for on_device in (True, False):
+        sim = Simulation(case, device="cpu")
+        kr = sim.solver.thermal.krylov
+        if not on_device:
+            monkeypatch.setattr(sim.solver, "thermal", _HostPasses(sim.solver.thermal))
+        passes = []
+        for _ in range(3):
+            sim.step()
+            passes.append(sim.solver.passes)
+        runs[on_device] = (sim.state, passes)
+        if on_device:                   # the device test's two maxima, against NumPy's on the same fields
+            T1, T0, sc = kr.T_res.numpy(), kr.T_prev.numpy(), sim.solver.thermal.scale
+            assert not np.array_equal(T1, T0)
+            assert kr.pass_change(kr.T_res, kr.T_prev) == (np.max(np.abs(sc * (T1 - T0))), np.max(np.abs(sc * T1)))
+    (a, pa), (b, pb) = runs[True], runs[False]
+    assert pa == pb and max(pa) > 1
+    for name in ("T", "V", "q", "qd", "w"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert isinstance(a.T, np.ndarray) and not a.T.flags.writeable
+
+
+class _HostPasses:
+    """A thermal step whose every pass returns host arrays (the reference of the test above)."""
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def __call__(self, *a, on_device=False, **kw):
+        return self.inner(*a, on_device=False, **kw)

@@ -64,7 +64,6 @@ class CoupledSolver:
         step_index = state.step + 1
         T_n, V_n = state.T, state.V
         t_mid = s.t + self.w_mid * h
-        scale = self.thermal.scale
         tol = float(model.case.solver.tolerance)
         stepper = self.stepper
         trial, T1_prev, q1_prev, A1_prev, V1 = None, None, None, None, None
@@ -75,7 +74,9 @@ class CoupledSolver:
             fluxes = model.fluxes(t_mid, A_mid, q_mid)
             # a later pass starts the thermal Newton from the previous pass's V_{n+1}: the fluxes
             # moved only with the structure's small update, so it converges in about one iteration
-            T1, V1, it_t = self.thermal(T_n, V_n, s.t, h, lambda t, f=fluxes: f, step_index=step_index, V_guess=V1)
+            # with the Krylov solve T1 and V1 stay on the device until the step's end (to_host)
+            T1, V1, it_t = self.thermal(T_n, V_n, s.t, h, lambda t, f=fluxes: f, step_index=step_index, V_guess=V1,
+                                        on_device=True)
             f_T, Kg_T = model.thermal_loads(self.thermal.midpoint(T_n, T1, self.w_mid))
             stepper.f_ext = lambda t, st_, f=f_T: f
             stepper.kg_thermal = lambda t, st_, K=Kg_T: K
@@ -84,9 +85,9 @@ class CoupledSolver:
             if self.one_pass():
                 break
             if T1_prev is not None:
-                dT = float(np.max(np.abs(scale * (T1 - T1_prev))))
+                dT, Tref = self.thermal.pass_change(T1, T1_prev)
+                Tref = max(Tref, 1.0)
                 dq = float(np.max(np.abs(trial.q - q1_prev))) if trial.q.size else 0.0
-                Tref = max(float(np.max(np.abs(scale * T1))), 1.0)
                 # the structural Newton's scales (docs/structure.md, Time integration): the displacement
                 # d [m] of the step and the reach L [m]; the attitude change moves plate points by L dA
                 L = stepper.reach
@@ -94,11 +95,12 @@ class CoupledSolver:
                 dA = float(np.linalg.norm(matrix_to_rotvec(trial.A.T @ A1_prev)))
                 if dT <= tol * Tref and dq <= dref and L * dA <= dref:
                     break
-            T1_prev, q1_prev, A1_prev = T1, trial.q.copy(), trial.A.copy()
+            T1_prev, q1_prev, A1_prev = self.thermal.remember(T1), trial.q.copy(), trial.A.copy()
         else:
             raise ConvergenceError(
                 f"coupled iteration did not converge at t = {s.t + h:.6g} s (step {step_index}) in "
                 f"{self.max_outer} passes; reduce solver.dt", t=s.t + h, step=step_index,
                 quantity="coupled thermal-structural iteration")
         self.iterations, self.passes = it_total, outer
+        T1, V1 = self.thermal.to_host(T1, V1)
         return with_mech(state, trial, T=T1, V=V1)

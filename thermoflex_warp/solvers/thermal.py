@@ -7,6 +7,7 @@ Both run the same Newton loop (``integrator.newton``).  The coupled solver uses 
 staggered iteration; :class:`ThermalSolver` is the thermal-only run kind (the structure rigid,
 the attitude the rigid satellite's).
 """
+import numpy as np
 import warp as wp
 
 from ..state import State
@@ -32,18 +33,37 @@ class ThermalStep:
             with wp.ScopedDevice(model.device):
                 self.krylov = KrylovLinear(self.system, model.device)
 
-    def __call__(self, T, V, t, dt, fluxes_at, step_index=None, V_guess=None, tol=None):
+    def __call__(self, T, V, t, dt, fluxes_at, step_index=None, V_guess=None, tol=None, on_device=False):
         """(T_{n+1}, V_{n+1}, Newton iterations) of the step from host (T, V) at t [s] over dt [s];
-        ``fluxes_at(t)`` gives the device fluxes; ``V_guess``: Newton's start for V_{n+1} (default V_n)."""
+        ``fluxes_at(t)`` gives the device fluxes; ``V_guess``: Newton's start for V_{n+1} (default V_n;
+        a host array or a device result).  ``on_device``: with the Krylov solve, (T_{n+1}, V_{n+1}) are
+        device arrays valid until the next call (a pass of the coupled step: :meth:`to_host`,
+        :meth:`remember`, :meth:`pass_change`); host arrays otherwise."""
         tol = self.tol if tol is None else float(tol)
         if self.krylov is not None:
             with wp.ScopedDevice(self.model.device):
                 self.krylov.fluxes_at = fluxes_at
+                self.krylov.device_result = bool(on_device)
                 return newton(self.scheme, self.krylov, T, V, t, dt, tol, self.max_iter, step_index, V_guess)
         system = self.system
         return self.scheme.step(T, V, t, dt, system.C, lambda T_, t_: system.residual_tangent(T_, fluxes_at(t_)),
                                 self.scale, tol=tol, max_iter=self.max_iter, step_index=step_index,
                                 cache=self._factor, V_guess=V_guess)
+
+    def to_host(self, T1, V1):
+        """Host (T_{n+1}, V_{n+1}) of a result (a device result is copied once; host arrays pass)."""
+        return self.krylov.to_host(T1, V1) if self.krylov is not None else (T1, V1)
+
+    def remember(self, T1):
+        """T_{n+1} of a pass, kept for :meth:`pass_change` against the next pass's."""
+        return self.krylov.remember(T1) if isinstance(T1, wp.array) else T1
+
+    def pass_change(self, T1, T0):
+        """(max |scale (T1 - T0)|, max |scale T1|) [K]: the change of T_{n+1} between two passes and its
+        size (on the device for device results: one host read, no copy of the fields)."""
+        if isinstance(T1, wp.array):
+            return self.krylov.pass_change(T1, T0)
+        return float(np.max(np.abs(self.scale * (T1 - T0)))), float(np.max(np.abs(self.scale * T1)))
 
     def midpoint(self, T_n, T_1, w):
         """T_n + w (T_{n+1} - T_n) of the step just taken: a device array with the Krylov solve

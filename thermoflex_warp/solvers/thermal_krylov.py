@@ -97,6 +97,7 @@ class KrylovLinear:
             self.dinv = wp.zeros(n, **d)
             self.change = wp.zeros(1, **d)
             self.coef = wp.zeros(len(kv.COEF), **d)
+            self.status = wp.zeros(3, **d)
             self.bad = wp.zeros(1, dtype=wp.int32, device=device)
             dev = wp.get_device(device)
             self.M = wpl.LinearOperator((n, n), wp.float64, dev, self._jacobi)
@@ -109,8 +110,14 @@ class KrylovLinear:
         self._graph, self._graph_key, self._cg_it = None, None, None
         self.captures = 0                   # graphs captured (one per distinct set of flux buffers)
         self._src, self._res = [None, None], [None, None]
+        self._ref = (None, None)            # (host T_n, its ref) of the last start
         self.fluxes_at = None               # t -> device fluxes of the step being taken
         self.last_cg_iterations = 0
+        #: result() returns the device arrays themselves (a pass of the coupled step; to_host at its end)
+        self.device_result = False
+        with wp.ScopedDevice(device):
+            self.T_prev = wp.zeros(n, dtype=wp.float64, device=device)    # the previous pass's T_{n+1}
+            self._pass = wp.zeros(2, dtype=wp.float64, device=device)
 
     def _bsr(self, rows):
         A = wps.bsr_zeros(self.n, self.n, wp.float64, device=self.device)
@@ -139,8 +146,11 @@ class KrylovLinear:
                 self._src[key] = host
 
     def _put(self, dest, host, key):
-        """dest <- host: a device copy when host is the last result's T (key 0) or V (key 1), else an upload."""
-        if host is self._res[key]:
+        """dest <- host: a device copy when host is a device array (a pass's result) or the last
+        host result's T (key 0) or V (key 1), else an upload."""
+        if isinstance(host, wp.array):
+            wp.copy(dest, host)
+        elif host is self._res[key]:
             wp.copy(dest, (self.T_res, self.V_res)[key])
         else:
             dest.assign(np.ascontiguousarray(host, dtype=np.float64))
@@ -161,6 +171,7 @@ class KrylovLinear:
     def forget(self):
         """Drop the record of which host arrays are on the device (the next step uploads its start)."""
         self._src, self._res = [None, None], [None, None]
+        self._ref = (None, None)
 
     # ---------------------------------------------------------------- one Newton iteration
     def start(self, scheme, T, V, t, dt, V_guess, step_index):
@@ -180,10 +191,12 @@ class KrylovLinear:
         else:
             self._put(self.V1, V_guess, 1)
         self.fluxes = self.fluxes_at(self.t_af)
-        self.change.zero_()
-        wp.launch(kv.abs_max_kernel, dim=self.n, inputs=[self.T_n, self.scale, self.change], device=self.device)
         self.cg_total = 0
-        return max(float(self.change.numpy()[0]), 1.0)
+        if T is not self._ref[0]:           # a later pass of the same step: the same T_n, the same ref
+            self.change.zero_()
+            wp.launch(kv.abs_max_kernel, dim=self.n, inputs=[self.T_n, self.scale, self.change], device=self.device)
+            self._ref = (T, max(float(self.change.numpy()[0]), 1.0))
+        return self._ref[1]
 
     def _iteration(self, timing=True):
         """The device work of one Newton iteration (no host reads): the correction dV, V1 += dV, and
@@ -210,6 +223,8 @@ class KrylovLinear:
             self.change.zero_()
             wp.launch(kv.update_change_kernel, dim=n,
                       inputs=[self.V1, self.dV, self.scale, self.coef, self.change, self.bad], device=dev)
+            if isinstance(self._cg_it, wp.array):       # the device loop's count: read with the rest
+                wp.launch(kv.status_kernel, dim=1, inputs=[self.change, self.bad, self._cg_it, self.status], device=dev)
 
     def _replay(self):
         """Run :meth:`_iteration` as the kept CUDA graph (captured on first use and whenever its key,
@@ -233,10 +248,12 @@ class KrylovLinear:
             self._replay()
         else:
             self._iteration()
-        change, bad = float(self.change.numpy()[0]), int(self.bad.numpy()[0])
-        # the device loop returns its iteration count as a device array (read after the sync above)
-        cg_it = self._cg_it
-        self.cg_total += int(cg_it.numpy()[0]) if isinstance(cg_it, wp.array) else int(cg_it)
+        if isinstance(self._cg_it, wp.array):    # the device loop's count is a device array: one read of all
+            change, bad, cg_it = self.status.numpy()
+            change, bad, cg_it = float(change), int(bad), int(cg_it)
+        else:
+            change, bad, cg_it = float(self.change.numpy()[0]), int(self.bad.numpy()[0]), int(self._cg_it)
+        self.cg_total += cg_it
         if bad:
             raise non_finite_residual(self.t_af, self.step_index)
         return change
@@ -245,11 +262,23 @@ class KrylovLinear:
         pass
 
     def result(self):
-        """(T_{n+1}, V_{n+1}) as host arrays (also kept on the device for the next step)."""
+        """(T_{n+1}, V_{n+1}): host arrays (also kept on the device for the next step), or with
+        ``device_result`` the device arrays themselves (valid until the next step; :meth:`to_host`)."""
         wp.launch(kv.final_state_kernel, dim=self.n,
                   inputs=[self.T_n, self.V_n, self.V1, float(self.dt), self.g, self.T_res], device=self.device)
         wp.copy(self.V_res, self.V1)
         self.last_cg_iterations = self.cg_total
+        if self.device_result:
+            self._res = [None, None]
+            return self.T_res, self.V_res
+        return self.to_host(self.T_res, self.V_res)
+
+    def to_host(self, T1, V1):
+        """Host copies of the device result (T_res, V_res) (host arrays pass through)."""
+        if not isinstance(T1, wp.array):
+            return T1, V1
+        if T1 is not self.T_res or V1 is not self.V_res:
+            raise RuntimeError("to_host takes the last result's device arrays")
         T1h, V1h = self.T_res.numpy().copy(), self.V_res.numpy().copy()
         # a next step from this result finds it on the device (matched by identity), so the
         # arrays are read-only: an edit must make a new array (state.T = state.T + dT), which is
@@ -257,3 +286,15 @@ class KrylovLinear:
         T1h.flags.writeable = V1h.flags.writeable = False
         self._res = [T1h, V1h]
         return T1h, V1h
+
+    def remember(self, T1):
+        """The device result T1 copied where the next pass's result does not overwrite it."""
+        wp.copy(self.T_prev, T1)
+        return self.T_prev
+
+    def pass_change(self, T1, T0):
+        """(max |scale (T1 - T0)|, max |scale T1|) [K] of two device dof vectors, one host read."""
+        self._pass.zero_()
+        wp.launch(kv.pass_change_kernel, dim=self.n, inputs=[T1, T0, self.scale, self._pass], device=self.device)
+        d, a = self._pass.numpy()
+        return float(d), float(a)
