@@ -145,3 +145,20 @@ def test_a_kept_hierarchy_gives_the_same_modes():
     lam, _, info = eigen.lowest(op, fe.free[b], 4)
     lam_ref = (2 * np.pi * f1[:4]) ** 2          # the 4 lowest of the 16x8 plate are bending modes
     np.testing.assert_allclose(lam, lam_ref, rtol=1e-10)
+
+
+def test_device_blocks_give_the_host_blocks_modes(monkeypatch):
+    """fe/blocks.py: the LOBPCG with its block vectors on the Warp device (the CUDA path, here forced on
+    the CPU device) takes the same iterations as with NumPy blocks and gives the same pairs: both
+    stop at the same residual tolerance from the same start, and differ only in the round-off of
+    their Gram sums (eigenvalues to 1e-10, far below the 1e-9 both hold against the direct solver)."""
+    from thermoflex_warp.fe import blocks
+    fe, f0, V0, f1, V1, info1 = _both(16, 8)
+    monkeypatch.setattr(blocks, "DEVICE_BLOCKS", "always")
+    g = _plate(16, 8)
+    f2, V2 = g.clamped_modes(COUNT, solver="krylov")
+    assert {b["blocks"] for b in g.modes_info["blocks"].values()} == {"device"}
+    assert {b["blocks"] for b in info1["blocks"].values()} == {"host"}
+    assert g.modes_info["iterations"] == info1["iterations"]
+    np.testing.assert_allclose(f2, f1, rtol=1e-10)
+    _check_against_direct(fe, f0, V0, f2, V2)

@@ -137,3 +137,37 @@ def _membrane_solves_equal(krylov, rtol):
         u = stf.solve_membrane(F)
         assert stf.multigrid is not None and stf.membrane_iterations > 1
         assert np.linalg.norm(u - u_ref) <= 10 * kappa * rtol * np.linalg.norm(u_ref)
+
+
+def test_prestress_operator_takes_the_membrane_multigrid():
+    """The reduced model's thermal-prestress operator (structure/prestress.py) with the "krylov" solves
+    builds its N (N + 1) / 2 membrane solves by MG-PCG on the device (PlateStiffening.
+    solve_membrane_columns), no SuperLU factor.  Each column is bounded as a single solve is (above):
+    ||dz||_2 <= 10 kappa_2(K_mm) rtol ||z||_2.  End to end, Kg_r(T) = H^T (T0 - T_ref) is linear in the
+    columns z, and the reference Phi^T Kg(N(T)) Phi (its own membrane solve, by MG-PCG too) carries
+    the same bound, so they agree to twice it, relative to the largest entry, for a non-uniform
+    (T0, T1) (the direct model's modes may differ in sign, so the reference is this model's own)."""
+    from thermoflex_warp.structure.stiffening import MEMBRANE_RTOL
+    case = load_case("aluminium-plate").override({"plate.0.mesh": [16, 8], "structure.modes": 5})
+    st = build_model(case.override({"solver.linear_solver": "krylov"}), device="cpu", kind="coupled").structure
+    sk = st.stiff[0]
+    full = sk.full
+    assert full.multigrid is not None
+    Kmm = full.body.K[full.mem][:, full.mem].toarray()
+    ev = np.linalg.eigvalsh(Kmm)
+    bound = 10 * ev[-1] / ev[0] * MEMBRANE_RTOL
+    G = np.random.default_rng(4).standard_normal((full.mem.size, 3))
+    Z = full.solve_membrane_columns(G)
+    assert full._lu is None                                  # no factor was made
+    Zref = np.linalg.solve(Kmm, G)
+    assert np.all(np.linalg.norm(Z - Zref, axis=0) <= bound * np.linalg.norm(Zref, axis=0))
+    mesh = st.meshes[0]
+    rng = np.random.default_rng(1)
+    T = np.zeros(mesh.n_thermal_dofs)
+    T[0::2] = 290.0 + 30.0 * rng.random(mesh.n_nodes)
+    T[1::2] = rng.normal(0.0, 20.0, mesh.n_nodes)
+    got = sk.thermal_fast(T).toarray()
+    ref = sk.thermal(T).toarray()
+    assert full._lu is None and full.membrane_iterations > 1
+    assert np.abs(ref).max() > 1.0
+    assert np.abs(got - ref).max() <= 2 * bound * np.abs(ref).max()

@@ -4,9 +4,11 @@
 K x = lambda M x with K, M the plate's free-dof stiffness and mass (SPD).  The operators are the
 plate's constrained 6 x 6 nodal BSR matrices on the device (the identity trick of fe/multigrid.py:
 a vector that is zero at the fixed dofs stays so); the preconditioner is one V-cycle of
-fe/multigrid.Multigrid on K.  The block vectors (n x m) and the Rayleigh-Ritz step on the small
-dense Gram matrices are host NumPy; each column goes to the device for K x, M x and the cycle
-(``warp.sparse.bsr_mv``) and back.
+fe/multigrid.Multigrid on K.  The block vectors (n x m) live where fe/blocks.py puts them: on a
+CUDA device as Warp (m, n) arrays, with their Gram products, linear combinations and residuals as
+kernels there, so that only the small Gram matrices cross to the host for the Cholesky-QR and the
+Rayleigh-Ritz eigenproblems; on the CPU as NumPy arrays, each column going to the Warp device for
+K x, M x and the cycle (``warp.sparse.bsr_mv``) and back.
 
 Where B = 0 (K and M do not couple bending and membrane), the V-cycle on the whole K does not
 couple them either (P, the smoother's 6 x 6 blocks and the Galerkin operators are block-diagonal
@@ -33,6 +35,8 @@ import warp as wp
 import warp.sparse as wps
 
 from . import multigrid as mg
+from .blocks import HostBlocks, blocks_for
+from ..kernels import blocks as kb
 from ..kernels import multigrid as km
 
 #: the relative residual each wanted pair is taken to (eigenvalues to ~TOL^2)
@@ -113,46 +117,92 @@ class PlateEigen:
         self.counts[kind] += X.shape[1]
         return out
 
-    def operators(self, idx, kinds=("K", "M", "T")):
-        """The operators ``kinds`` ("K", "M", "T" the cycle, "A" |K|) as functions of a host block
-        (len(idx), c) on the full-dof positions ``idx`` (uploaded once for all of them)."""
-        idx = wp.array(np.asarray(idx).astype(np.int32), dtype=wp.int32, device=self.device)
-        return tuple((lambda X, k=k: self._apply(k, X, idx)) for k in kinds)
+    def _apply_blocks(self, kind, X, idx):
+        """:meth:`_apply` for a device block X (c, len(idx)) (fe/blocks.DeviceBlocks): no host copy."""
+        with wp.ScopedDevice(self.device):
+            Y = wp.empty_like(X)
+            xf = self._x.view(wp.float64).reshape((6 * self.nn,))
+            yf = self._y.view(wp.float64).reshape((6 * self.nn,))
+            A = self.Kabs if kind == "A" else (self.M if kind == "M" else self.K)     # (unused for "T")
+            self._x.zero_()
+            for j in range(X.shape[0]):
+                wp.launch(kb.scatter_row_kernel, dim=X.shape[1], inputs=[X, j, idx, xf], device=self.device)
+                if kind == "T":
+                    self.mg.apply(self._x, self._y)
+                else:
+                    wps.bsr_mv(A, self._x, self._y, alpha=1.0, beta=0.0)
+                wp.launch(kb.gather_row_kernel, dim=X.shape[1], inputs=[yf, idx, j, Y], device=self.device)
+        self.counts[kind] += X.shape[0]
+        return Y
 
-    def coarse_start(self, idx, m, seed=0):
-        """(len(idx), m): the lowest m modes of the coarsest grid's Galerkin pair on the positions of
-        ``idx``'s dof kinds, prolonged (random columns where the coarse grid has too few)."""
-        P = sp.identity(6 * self.nn, format="csr")
-        for Pk in self.mg.P:
-            P = P @ mg.to_scipy(Pk)
-        dof_kinds = np.unique(np.asarray(idx) % 6)
+    def operators(self, idx, kinds=("K", "M", "T"), blocks=None):
+        """The operators ``kinds`` ("K", "M", "T" the cycle, "A" |K|) as functions of a block on the
+        full-dof positions ``idx`` (uploaded once for all of them): a host block (len(idx), c), or with
+        ``blocks`` a fe/blocks.DeviceBlocks a device block (c, len(idx))."""
+        idx = wp.array(np.asarray(idx).astype(np.int32), dtype=wp.int32, device=self.device)
+        apply = self._apply if blocks is None or isinstance(blocks, HostBlocks) else self._apply_blocks
+        return tuple((lambda X, k=k: apply(k, X, idx)) for k in kinds)
+
+    def _coarse_basis(self, idx):
+        """(cdofs, Z): the coarsest grid's free dofs of ``idx``'s dof kinds and the device block
+        (cdofs.size, len(idx)) of their unit vectors prolonged to the fine grid through the kept
+        prolongations (device BSR), on the positions idx."""
+        idx = np.asarray(idx)
+        dof_kinds = np.unique(idx % 6)
         cfix = self.mg.fixed[-1].ravel()
         cdofs = np.flatnonzero(~cfix & np.isin(np.arange(cfix.size) % 6, dof_kinds))
-        Pg = P[idx][:, cdofs]
-        Kc = (Pg.T @ self.Kh[idx][:, idx] @ Pg).toarray()
-        Mc = (Pg.T @ self.Mh[idx][:, idx] @ Pg).toarray()
+        dev = self.device
+        with wp.ScopedDevice(dev):
+            xs = [self._x] + [wp.zeros(m.n_nodes, dtype=mg.vec6d, device=dev) for m in self.mg.meshes[1:]]
+            Z = wp.empty((cdofs.size, idx.size), dtype=wp.float64, device=dev)
+            idx_d = wp.array(idx.astype(np.int32), dtype=wp.int32, device=dev)
+            unit = np.zeros(cfix.size)
+            for j, d in enumerate(cdofs):
+                unit[d] = 1.0
+                xs[-1].assign(unit.reshape(-1, 6))
+                unit[d] = 0.0
+                for k in reversed(range(len(self.mg.P))):
+                    wps.bsr_mv(self.mg.P[k], xs[k + 1], xs[k], alpha=1.0, beta=0.0)
+                wp.launch(kb.gather_row_kernel, dim=idx.size,
+                          inputs=[xs[0].view(wp.float64).reshape((6 * self.nn,)), idx_d, j, Z], device=dev)
+        return cdofs, Z
+
+    def coarse_start(self, idx, m, seed=0, ops=None):
+        """A block of m columns on the full-dof positions ``idx`` (of ``ops``, fe/blocks.py; default host
+        (len(idx), m)): the lowest modes of the coarsest grid's Galerkin pair (P^T K P, P^T M P) on
+        the positions of idx's dof kinds, prolonged, and random columns where the coarse grid has too
+        few.  The Galerkin pair comes from the prolonged unit vectors Z as Z^T K Z and Z^T M Z, all on
+        the device (host sparse products of the fine operators were 18 s of the 580x290 setup)."""
+        ops = HostBlocks() if ops is None else ops
+        cdofs, Zd = self._coarse_basis(idx)
+        Z = ops.upload(Zd.numpy().T) if isinstance(ops, HostBlocks) else Zd
+        K, M = self.operators(idx, ("K", "M"), blocks=ops)
+        Kc, Mc = ops.gram(Z, K(Z)), ops.gram(Z, M(Z))
         X = np.random.default_rng(seed).standard_normal((len(idx), m))
         c = min(m, cdofs.size)
-        if c:
-            _, V = sla.eigh(0.5 * (Kc + Kc.T), 0.5 * (Mc + Mc.T), subset_by_index=[0, c - 1])
-            X[:, :c] = Pg @ V
-        return X
+        if not c:
+            return ops.upload(X)
+        _, V = sla.eigh(0.5 * (Kc + Kc.T), 0.5 * (Mc + Mc.T), subset_by_index=[0, c - 1])
+        C = np.zeros((cdofs.size + m - c, m))               # [Z, random columns] -> [Z V, random columns]
+        C[:cdofs.size, :c] = V
+        C[cdofs.size:, c:] = np.eye(m - c)
+        return ops.lincomb([Z, ops.upload(X[:, c:])], C)
 
 
-def _against(V, Q, BQ):
+def _against(ops, V, Q, BQ):
     """V minus its M-projection on the M-orthonormal Q (BQ = M Q), twice (classical Gram-Schmidt
     with reorthogonalisation)."""
     for _ in range(2):
-        V = V - Q @ (BQ.T @ V)
+        V = ops.lincomb([Q], -ops.gram(BQ, V), base=V)
     return V
 
 
-def _orthonormalize(V, BV, AV, drop=1e-10):
+def _orthonormalize(ops, V, BV, AV, drop=1e-10):
     """M-orthonormal columns: Cholesky-QR twice on G = V^T M V (scaled to unit diagonal); where G is
     not numerically positive definite, SVQB (its eigenvectors; the directions below ``drop`` of the
     largest eigenvalue are dropped).  Returns (V, BV, AV) transformed alike."""
     for _ in range(2):
-        G = V.T @ BV
+        G = ops.gram(V, BV)
         G = 0.5 * (G + G.T)
         d = np.sqrt(np.abs(np.diag(G)))
         d[d == 0.0] = 1.0
@@ -166,59 +216,65 @@ def _orthonormalize(V, BV, AV, drop=1e-10):
             w, U = np.linalg.eigh(Gs)
             keep = w > drop * w.max()
             T = (U[:, keep] / np.sqrt(w[keep])) / d[:, None]
-        V, BV, AV = V @ T, BV @ T, AV @ T
+        V, BV, AV = (ops.lincomb([Y], T) for Y in (V, BV, AV))
     return V, BV, AV
 
 
-def _ritz(S, BS, AS):
-    """Rayleigh-Ritz on the basis S (about M-orthonormal): (theta ascending, C)."""
-    H, G = S.T @ AS, S.T @ BS
+def _ritz(ops, S, BS, AS):
+    """Rayleigh-Ritz on the basis of the blocks S (about M-orthonormal; BS, AS their images):
+    (theta ascending, C)."""
+    H = np.block([[ops.gram(Si, Aj) for Aj in AS] for Si in S])
+    G = np.block([[ops.gram(Si, Bj) for Bj in BS] for Si in S])
     return sla.eigh(0.5 * (H + H.T), 0.5 * (G + G.T))
 
 
-def lobpcg(K, M, T, X, k, tol=TOL, maxiter=MAXITER, Kabs=None):
-    """The k lowest eigenpairs of K x = lambda M x by LOBPCG from the block X (n, m >= k); K, M, T
-    functions of host blocks (T the preconditioner ~ K^-1).  A column has converged at a relative
-    residual ||K x - theta M x|| / (theta ||M x||) <= max(tol, FLOOR x the round-off of K x:
-    eps || |K| |x| || / (theta ||M x||)), ``Kabs`` the function |K| (none: tol alone).  Returns
-    (lam (k,), V (n, k) M-orthonormal, info: iterations, the residuals relative to that stop (<= tol:
-    converged), their history (the largest wanted one per iteration), converged)."""
-    m = X.shape[1]
-    X, BX, AX = _orthonormalize(X, M(X), K(X))
-    theta, C = _ritz(X, BX, AX)
-    X, AX, BX = X @ C, AX @ C, BX @ C
+def lobpcg(K, M, T, X, k, tol=TOL, maxiter=MAXITER, Kabs=None, ops=None):
+    """The k lowest eigenpairs of K x = lambda M x by LOBPCG from the block X (n, m >= k, host); K, M,
+    T functions of blocks of ``ops`` (fe/blocks.py; default host NumPy blocks), T the preconditioner
+    ~ K^-1.  A column has converged at a relative residual ||K x - theta M x|| / (theta ||M x||) <=
+    max(tol, FLOOR x the round-off of K x: eps || |K| |x| || / (theta ||M x||)), ``Kabs`` the function
+    |K| (none: tol alone).  Returns (lam (k,), V (n, k) M-orthonormal, host, info: iterations, the
+    residuals relative to that stop (<= tol: converged), their history (the largest wanted one per
+    iteration), converged)."""
+    ops = HostBlocks() if ops is None else ops
+    X = ops.upload(X)
+    m = ops.cols(X)
+    X, BX, AX = _orthonormalize(ops, X, M(X), K(X))
+    theta, C = _ritz(ops, [X], [BX], [AX])
+    X, AX, BX = (ops.lincomb([Y], C) for Y in (X, AX, BX))
     P = None
     history = []
     it = 0
     while True:
-        R = AX - BX * theta
-        scale = np.abs(theta) * np.linalg.norm(BX, axis=0)
-        res = np.linalg.norm(R, axis=0) / scale
+        R = ops.residual(AX, BX, theta)
+        scale = np.abs(theta) * ops.norms(BX)
+        res = ops.norms(R) / scale
         if Kabs is not None:
-            res = res * np.minimum(1.0, tol / (FLOOR * EPS * np.linalg.norm(Kabs(np.abs(X)), axis=0) / scale))
+            res = res * np.minimum(1.0, tol / (FLOOR * EPS * ops.norms(Kabs(ops.abs(X))) / scale))
         history.append(float(res[:k].max()))
         if res[:k].max() <= tol or it >= maxiter:
             break
         it += 1
         active = np.flatnonzero(res > tol)                    # soft locking: no new directions for the rest
-        W = _against(T(R[:, active]), X, BX)
-        W, BW, AW = _orthonormalize(W, M(W), K(W))
+        W = _against(ops, T(ops.select(R, active)), X, BX)
+        W, BW, AW = _orthonormalize(ops, W, M(W), K(W))
         blocks = [(X, BX, AX), (W, BW, AW)]
         if P is not None:
-            Pa = _against(_against(P[:, active], X, BX), W, BW)
-            Pa, BPa, APa = _orthonormalize(Pa, M(Pa), K(Pa))
-            if Pa.shape[1]:
+            Pa = _against(ops, _against(ops, ops.select(P, active), X, BX), W, BW)
+            Pa, BPa, APa = _orthonormalize(ops, Pa, M(Pa), K(Pa))
+            if ops.cols(Pa):
                 blocks.append((Pa, BPa, APa))
-        S, BS, AS = (np.hstack([b[i] for b in blocks]) for i in range(3))
-        theta_all, C = _ritz(S, BS, AS)
+        S, BS, AS = ([b[i] for b in blocks] for i in range(3))
+        theta_all, C = _ritz(ops, S, BS, AS)
         C = C[:, :m]
-        P = S[:, m:] @ C[m:]                                  # the new X's part outside the old X
-        X = S @ C
-        X, BX, AX = _orthonormalize(X, M(X), K(X))            # exact images: true residuals
-        theta, C = _ritz(X, BX, AX)
-        X, AX, BX = X @ C, AX @ C, BX @ C
-    info = {"iterations": it, "residuals": res[:k], "history": history, "converged": bool(res[:k].max() <= tol)}
-    return theta[:k], X[:, :k], info
+        P = ops.lincomb(S[1:], C[m:])                         # the new X's part outside the old X
+        X = ops.lincomb(S, C)
+        X, BX, AX = _orthonormalize(ops, X, M(X), K(X))       # exact images: true residuals
+        theta, C = _ritz(ops, [X], [BX], [AX])
+        X, AX, BX = (ops.lincomb([Y], C) for Y in (X, AX, BX))
+    info = {"iterations": it, "residuals": res[:k], "history": history, "converged": bool(res[:k].max() <= tol),
+            "blocks": "device" if ops.device is not None else "host"}
+    return theta[:k], ops.download(ops.select(X, np.arange(k))), info
 
 
 def _normalise_signs(V):
@@ -238,8 +294,9 @@ def lowest(op: PlateEigen, idx, count, tol=TOL, maxiter=MAXITER, guard=GUARD):
         Kd, Md = op.Kh[idx][:, idx].toarray(), op.Mh[idx][:, idx].toarray()
         lam, V = sla.eigh(Kd, Md, subset_by_index=[0, count - 1])
         return lam, V, {"iterations": 0, "dense": True, "converged": True}
-    K, M, T, Kabs = op.operators(idx, ("K", "M", "T", "A"))
-    lam, V, info = lobpcg(K, M, T, op.coarse_start(idx, m), count, tol, maxiter, Kabs=Kabs)
+    ops = blocks_for(op.device)
+    K, M, T, Kabs = op.operators(idx, ("K", "M", "T", "A"), blocks=ops)
+    lam, V, info = lobpcg(K, M, T, op.coarse_start(idx, m, ops=ops), count, tol, maxiter, Kabs=Kabs, ops=ops)
     return lam, V, info
 
 

@@ -18,8 +18,8 @@ and by the symmetry of K_mm (the adjoint: u . g = f . z for K_mm u = f, K_mm z =
 (w_ref the reference-element weight of the point, B_c the centre strains, eps(z) = (z_u,x, z_v,y,
 z_u,y + z_v,x)), so that H_a[mn] = I^T (cN_a . [w eps(z_mn) - w_ref S_mn]) with I the bilinear
 interpolation to the points.
-Building H takes one membrane solve per mode pair, N (N + 1) / 2 of them (multi-right-hand-side
-SuperLU, once per mesh and basis); each step then costs one product H^T (T0 - T_ref) instead of a
+Building H takes one membrane solve per mode pair, N (N + 1) / 2 of them (once per mesh and basis:
+MG-PCG on the device where the structure's solves are "krylov", else multi-right-hand-side SuperLU); each step then costs one product H^T (T0 - T_ref) instead of a
 membrane solve on the full mesh, a full-mesh Kg assembly and its projection (docs/structure.md).
 """
 import numpy as np
@@ -141,7 +141,7 @@ class ReducedThermalPrestress:
             g = np.empty((mem_full.size, Sxx.shape[1]))
             g[is_u] = DxcuT @ sx + DycuT @ sxy
             g[~is_u] = DycvT @ sy + DxcvT @ sxy
-            z = stiffening.lu.solve(g)
+            z = stiffening.solve_membrane_columns(g)
             zu, zv = z[is_u], z[~is_u]
             P = [mp.w * (Dxu @ zu) - mp.w_ref * np.repeat(Sxx, mp.nq, axis=0),
                  mp.w * (Dyv @ zv) - mp.w_ref * np.repeat(Syy, mp.nq, axis=0),

@@ -106,6 +106,21 @@ class PlateStiffening:
             self.multigrid = None
         return self.lu.solve(Fm)
 
+    def solve_membrane_columns(self, G):
+        """K_mm Z = G for a host block G (n_mem, c): column by column by :meth:`solve_membrane` where the
+        device V-cycle applies (the reduced prestress operator's N (N + 1) / 2 right-hand sides: no
+        SuperLU factor of K_mm, 12 s, and its multi-column solve, 22 s at 580x290), else SuperLU's
+        multi-right-hand-side solve."""
+        if self.multigrid is None:
+            return self.lu.solve(G)
+        Z = np.empty_like(G)
+        for j in range(G.shape[1]):
+            Z[:, j] = self.solve_membrane(np.ascontiguousarray(G[:, j]))
+            if self.multigrid is None:                  # MG-PCG failed (warned): SuperLU for the rest
+                Z[:, j + 1:] = self.lu.solve(G[:, j + 1:])
+                break
+        return Z
+
     @property
     def unit(self):
         """The unit-load Kg (full free dofs) on their union pattern, built on first use (the full
