@@ -139,16 +139,24 @@ def _membrane_solves_equal(krylov, rtol):
         assert np.linalg.norm(u - u_ref) <= 10 * kappa * rtol * np.linalg.norm(u_ref)
 
 
-def test_prestress_operator_takes_the_membrane_multigrid():
-    """The reduced model's thermal-prestress operator (structure/prestress.py) with the "krylov" solves
-    builds its N (N + 1) / 2 membrane solves by MG-PCG on the device (PlateStiffening.
-    solve_membrane_columns), no SuperLU factor.  Each column is bounded as a single solve is (above):
-    ||dz||_2 <= 10 kappa_2(K_mm) rtol ||z||_2.  End to end, Kg_r(T) = H^T (T0 - T_ref) is linear in the
-    columns z, and the reference Phi^T Kg(N(T)) Phi (its own membrane solve, by MG-PCG too) carries
-    the same bound, so they agree to twice it, relative to the largest entry, for a non-uniform
-    (T0, T1) (the direct model's modes may differ in sign, so the reference is this model's own)."""
+@pytest.mark.parametrize("name, mesh", [("aluminium-plate", (16, 8)), ("sandwich-array", (18, 9))])
+def test_prestress_operator_takes_the_membrane_multigrid(monkeypatch, name, mesh):
+    """The reduced model's thermal-prestress operator (structure/prestress.py) with the "krylov" solves,
+    on the CUDA policy (forced here on the CPU device): H built on the device (prestress_device.py:
+    kernels for the pair products, the element loads and the element sums, N (N + 1) / 2 membrane
+    solves by MG-PCG), no SuperLU factor.  A solve stops at ||r|| <= rtol ||g||, so each column z has
+    ||dz||_2 <= kappa_2(K_mm) rtol ||z||_2 (the single-solve bound above; 10 times that allowed).
+    H is affine in the columns z, so it agrees with the host build (SuperLU, exact to round-off) to
+    that relative bound of its largest entry; and Kg_r(T) = H^T (T0 - T_ref) agrees with this model's
+    own projection Phi^T Kg(N(T)) Phi (its membrane solve by MG-PCG too) to twice it, for a
+    non-uniform (T0, T1).  The aluminium plate (one field, nested grids) and the bundled sandwich (B != 0,
+    an odd element count: non-nested coarsening)."""
+    import copy
+    from thermoflex_warp.structure import stiffening
+    from thermoflex_warp.structure.prestress import ReducedThermalPrestress
     from thermoflex_warp.structure.stiffening import MEMBRANE_RTOL
-    case = load_case("aluminium-plate").override({"plate.0.mesh": [16, 8], "structure.modes": 5})
+    monkeypatch.setattr(stiffening, "COLUMNS_ON_DEVICE", "always")       # the CUDA policy, on the CPU device
+    case = load_case(name).override({"plate.0.mesh": list(mesh), "structure.modes": 5})
     st = build_model(case.override({"solver.linear_solver": "krylov"}), device="cpu", kind="coupled").structure
     sk = st.stiff[0]
     full = sk.full
@@ -158,16 +166,21 @@ def test_prestress_operator_takes_the_membrane_multigrid():
     bound = 10 * ev[-1] / ev[0] * MEMBRANE_RTOL
     G = np.random.default_rng(4).standard_normal((full.mem.size, 3))
     Z = full.solve_membrane_columns(G)
-    assert full._lu is None                                  # no factor was made
     Zref = np.linalg.solve(Kmm, G)
     assert np.all(np.linalg.norm(Z - Zref, axis=0) <= bound * np.linalg.norm(Zref, axis=0))
-    mesh = st.meshes[0]
+    mesh_ = st.meshes[0]
     rng = np.random.default_rng(1)
-    T = np.zeros(mesh.n_thermal_dofs)
-    T[0::2] = 290.0 + 30.0 * rng.random(mesh.n_nodes)
-    T[1::2] = rng.normal(0.0, 20.0, mesh.n_nodes)
+    T = np.zeros(mesh_.n_thermal_dofs)
+    T[0::2] = 290.0 + 30.0 * rng.random(mesh_.n_nodes)
+    T[1::2] = rng.normal(0.0, 20.0, mesh_.n_nodes)
     got = sk.thermal_fast(T).toarray()
+    assert sk.prestress.built_on == "device" and sk.prestress.membrane_iterations.min() > 1
+    assert full._lu is None                                  # no factor was made
+    host_stiff = copy.copy(full)
+    host_stiff.multigrid = None
+    host = ReducedThermalPrestress(host_stiff, sk.body, pairs=sk.pairs)
+    assert host.built_on == "host"
+    assert np.abs(sk.prestress.H - host.H).max() <= bound * np.abs(host.H).max()
     ref = sk.thermal(T).toarray()
-    assert full._lu is None and full.membrane_iterations > 1
-    assert np.abs(ref).max() > 1.0
+    assert np.abs(ref).max() > 1e-3 * np.abs(host.H).max()
     assert np.abs(got - ref).max() <= 2 * bound * np.abs(ref).max()

@@ -117,6 +117,35 @@ class ReducedThermalPrestress:
         fe = stiffening.body.fe
         self.fe, self.n_modes = fe, body.nf
         mp = pairs or ModePairs(fe, body.Phi, chunk)
+        stack = fe.stack
+        #: the through-thickness fields whose resultants load the membrane (T0 alone for a symmetric stack)
+        self.fields = [a for a in range(stack.nf) if np.any(stack.thermal_N[a] != 0.0)]
+        self.pairs = mp.pairs
+        H = None
+        #: how H was built: "device" (prestress_device.py, MG-PCG membrane solves) or "host" (SuperLU)
+        self.built_on = "host"
+        if stiffening.columns_on_device():
+            from .prestress_device import build_H
+            try:
+                H, self.membrane_iterations = build_H(stiffening, mp, self.fields, stack.thermal_N, stiffening.rtol)
+                self.built_on = "device"
+            except RuntimeError as err:
+                import warnings
+                warnings.warn(f"{err}: the prestress operator is built on the host (SuperLU)")
+        if H is None:
+            H = self._host_H(stiffening, mp)
+        self.H = H                                                              # (fields, pairs, n_nodes)
+        self._unpack_pairs = mp.unpack
+        self.nf = stack.nf
+        self.offsets = [float(stack.T_ref * stack.uniform[a]) for a in self.fields]
+        dev = fe.device
+        self._H = [wp.array(Hk, dtype=wp.float64, device=dev) for Hk in H]
+        self._partial = wp.zeros((H.shape[1], int(min(1024, H.shape[2]))), dtype=wp.float64, device=dev)
+        self._y = wp.zeros(H.shape[1], dtype=wp.float64, device=dev)
+
+    def _host_H(self, stiffening, mp):
+        """H on the host: sparse point operators, the membrane solves by solve_membrane_columns."""
+        fe = self.fe
         Dxc, Dyc, _ = point_operators(fe, [[0.5, 0.5]])                      # centre strains
         direction = mp.direction
         mem_full = fe.free[stiffening.mem]                                     # free membrane dofs, full numbering
@@ -127,11 +156,7 @@ class ReducedThermalPrestress:
         DxcuT, DycuT = Dxc[:, mu].T.tocsr(), Dyc[:, mu].T.tocsr()
         DxcvT, DycvT = Dxc[:, mv].T.tocsr(), Dyc[:, mv].T.tocsr()
         A = np.asarray(fe.section.A, dtype=float)
-        stack = fe.stack
-        #: the through-thickness fields whose resultants load the membrane (T0 alone for a symmetric stack)
-        self.fields = [a for a in range(stack.nf) if np.any(stack.thermal_N[a] != 0.0)]
-        cN = stack.thermal_N
-        self.pairs = mp.pairs
+        cN = fe.stack.thermal_N
         H = np.zeros((len(self.fields), len(self.pairs), fe.mesh.n_nodes))
         IT = mp.I.T.tocsr()
         for lo, Sxx, Syy, Sxy in mp.chunks():
@@ -148,14 +173,7 @@ class ReducedThermalPrestress:
                  mp.w * (Dyu @ zu + Dxv @ zv) - mp.w_ref * np.repeat(Sxy, mp.nq, axis=0)]
             for k, a in enumerate(self.fields):
                 H[k, lo:lo + Sxx.shape[1]] = (IT @ sum(cN[a, c] * P[c] for c in range(3) if cN[a, c] != 0.0)).T
-        self.H = H                                                              # (fields, pairs, n_nodes)
-        self._unpack_pairs = mp.unpack
-        self.nf = stack.nf
-        self.offsets = [float(stack.T_ref * stack.uniform[a]) for a in self.fields]
-        dev = fe.device
-        self._H = [wp.array(Hk, dtype=wp.float64, device=dev) for Hk in H]
-        self._partial = wp.zeros((H.shape[1], int(min(1024, H.shape[2]))), dtype=wp.float64, device=dev)
-        self._y = wp.zeros(H.shape[1], dtype=wp.float64, device=dev)
+        return H
 
     def _unpack(self, y):
         return sp.csr_matrix(self._unpack_pairs(y))

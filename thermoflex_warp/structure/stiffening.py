@@ -23,6 +23,10 @@ SYM_PAIRS = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
 #: displacements, so N and Kg, then differ from SuperLU's by at most kappa(K_mm) 1e-12 relative (the
 #: bound tests/test_resultant_kg.py checks), far below the Newton's tolerance
 MEMBRANE_RTOL = 1e-12
+#: where the many-right-hand-side membrane work (the reduced prestress operator: solve_membrane_columns
+#: and prestress_device.py) runs on the device: "cuda" (CUDA devices only: on Warp's single-threaded
+#: CPU backend SuperLU's factor and multi-column solve are far faster), "always", "never"
+COLUMNS_ON_DEVICE = "cuda"
 
 
 def membrane_multigrid(fe):
@@ -47,6 +51,9 @@ def membrane_multigrid(fe):
 class PlateStiffening:
     """Unit-load geometric stiffness matrices of one plate (free dofs).  ``device_solve``: the membrane
     solves by MG-PCG on the device where :func:`membrane_multigrid` applies (else SuperLU's factor)."""
+
+    #: the relative residual of its MG-PCG membrane solves
+    rtol = MEMBRANE_RTOL
 
     def __init__(self, body: FlexiblePlate, device_solve=False):
         fe = body.fe
@@ -106,12 +113,17 @@ class PlateStiffening:
             self.multigrid = None
         return self.lu.solve(Fm)
 
+    def columns_on_device(self) -> bool:
+        """True where many membrane solves go to the device (:data:`COLUMNS_ON_DEVICE`, a multigrid)."""
+        if self.multigrid is None or COLUMNS_ON_DEVICE == "never":
+            return False
+        return COLUMNS_ON_DEVICE == "always" or wp.get_device(self.body.fe.device).is_cuda
+
     def solve_membrane_columns(self, G):
-        """K_mm Z = G for a host block G (n_mem, c): column by column by :meth:`solve_membrane` where the
-        device V-cycle applies (the reduced prestress operator's N (N + 1) / 2 right-hand sides: no
-        SuperLU factor of K_mm, 12 s, and its multi-column solve, 22 s at 580x290), else SuperLU's
-        multi-right-hand-side solve."""
-        if self.multigrid is None:
+        """K_mm Z = G for a host block G (n_mem, c): column by column by :meth:`solve_membrane` where
+        :meth:`columns_on_device` (no SuperLU factor of K_mm, 12 s, and its multi-column solve, 22 s at
+        580x290 on an H200 host), else SuperLU's multi-right-hand-side solve."""
+        if not self.columns_on_device():
             return self.lu.solve(G)
         Z = np.empty_like(G)
         for j in range(G.shape[1]):

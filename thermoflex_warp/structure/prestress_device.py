@@ -1,0 +1,104 @@
+"""The reduced thermal-prestress operator H built on the Warp device (issue 18 item 3: the reduced
+setup's large host work).  Equations: structure/prestress.py's docstring; this is the same H,
+
+    S_e,p = sum_q w_q (G^m_x G^n_x, G^m_y G^n_y, G^m_x G^n_y + G^m_y G^n_x)     (element, pair p = (m, n))
+    K_mm z_p = g_p = B_c^T A S_p                                                (one membrane solve a pair)
+    H_a[p] = I^T (cN_a . [w eps(z_p) - w_ref S_p])                              (per through-thickness field a)
+
+with every array on the device: the pair products and the element loads by kernels
+(kernels/prestress.py), the solves by MG-PCG on the membrane hierarchy of the stiffening
+(stiffening.membrane_multigrid, blockdiag(I, K_mm) in the nodal layout), and the element sums
+gathered per node in a fixed order.  Only H comes back, once.  The host build took 65 s of the
+580x290 reduced setup (a SuperLU factor of K_mm, its 210-column solve and sparse products over
+(ne nq) x pairs dense blocks of several GB); see docs/performance.md.
+
+Applies where the stiffening sends its many-column membrane work to the device
+(PlateStiffening.columns_on_device: a membrane multigrid, the "krylov" solves of plates clamped to
+the hub, on CUDA; on the CPU SuperLU is the faster); a membrane solve that does not reach its tolerance raises, and prestress.py then builds H
+on the host.
+"""
+import numpy as np
+import warp as wp
+
+from ..kernels import plate as kp
+from ..kernels import prestress as kps
+
+
+def node_rows(mesh) -> np.ndarray:
+    """(n_nodes, 4) int32: the (4 element + corner) rows of each node's elements, ascending, -1 padded."""
+    conn = mesh.connectivity
+    rows = np.arange(conn.size, dtype=np.int64)
+    nodes = conn.ravel()
+    order = np.argsort(nodes, kind="stable")             # by node, then by row (element, corner)
+    counts = np.bincount(nodes, minlength=mesh.n_nodes)
+    adj = -np.ones((mesh.n_nodes, 4), dtype=np.int32)
+    slot = np.arange(conn.size) - np.repeat(np.cumsum(counts) - counts, counts)
+    adj[nodes[order], slot] = rows[order]
+    return adj
+
+
+def _corner_table(fe, st):
+    """(len(st), 4, 3): the bilinear corner functions (u dofs) and their x-, y-derivatives at st."""
+    P = kp.point_shapes(wp.array(np.atleast_2d(st), dtype=wp.float64, device=fe.device), fe.props, fe.device)
+    return np.ascontiguousarray(P[:, 4::6, :])
+
+
+def build_H(stiffening, mp, fields, cN, rtol, maxiter=1000):
+    """H (len(fields), pairs, n_nodes) on the host, built on the device (module docstring) from the
+    plate's ModePairs ``mp`` (slopes at the points, weights, pair order) and the stiffening's membrane
+    multigrid.  Returns (H, the MG-PCG iterations of each pair)."""
+    from ..fe import multigrid as mg
+    fe = stiffening.body.fe
+    dev = fe.device
+    mesh = fe.mesh
+    ne, nq, N, nn = mp.ne, mp.nq, mp.n_modes, mesh.n_nodes
+    pm, pn = (np.array([p[k] for p in mp.pairs], dtype=np.int32) for k in (0, 1))
+    npair = pm.size
+    fixed = mg.fixed_mask(mesh, fe.root_inplane)
+    d = dict(dtype=wp.float64, device=dev)
+    centre = _corner_table(fe, [[0.5, 0.5]])[0]
+    with wp.ScopedDevice(dev):
+        Gx = wp.array(np.ascontiguousarray(mp.Gx).reshape(ne, nq, N), **d)
+        Gy = wp.array(np.ascontiguousarray(mp.Gy).reshape(ne, nq, N), **d)
+        w = wp.array(np.ascontiguousarray(mp.w[:nq, 0]), **d)
+        w_ref = wp.array(np.ascontiguousarray(mp.w_ref[:nq, 0]), **d)
+        S = wp.empty((ne, npair, 3), **d)
+        wp.launch(kps.pair_products_kernel, dim=(ne, npair),
+                  inputs=[Gx, Gy, w, wp.array(pm, dtype=wp.int32), wp.array(pn, dtype=wp.int32), S])
+        del Gx, Gy
+        adj = wp.array(node_rows(mesh), dtype=wp.int32, device=dev)
+        A = wp.mat33d(*np.asarray(fe.section.A, dtype=float).ravel())
+        gu_e, gv_e = wp.empty((4 * ne, npair), **d), wp.empty((4 * ne, npair), **d)
+        wp.launch(kps.membrane_load_kernel, dim=(ne, npair),
+                  inputs=[S, A, wp.array(centre[:, 1].copy(), **d), wp.array(centre[:, 2].copy(), **d), gu_e, gv_e])
+        gu, gv = wp.empty((npair, nn), **d), wp.empty((npair, nn), **d)
+        for src, out in ((gu_e, gu), (gv_e, gv)):
+            wp.launch(kps.gather_nodes_kernel, dim=(npair, nn), inputs=[src, adj, out])
+        del gu_e, gv_e
+        keep_u = wp.array((~fixed[:, 4]).astype(float), **d)
+        keep_v = wp.array((~fixed[:, 5]).astype(float), **d)
+        Amg, M = stiffening.multigrid.levels[0].A, stiffening.multigrid
+        b, x = wp.zeros(nn, dtype=kps.vec6d), wp.zeros(nn, dtype=kps.vec6d)
+        Z = wp.empty((npair, nn, 2), **d)
+        iterations = np.zeros(npair, dtype=int)
+        for p in range(npair):
+            wp.launch(kps.membrane_rhs_kernel, dim=nn, inputs=[gu, gv, p, keep_u, keep_v, b])
+            x.zero_()
+            its, res = mg.pcg(Amg, b, x, M, rtol, maxiter)
+            if not res <= rtol:
+                raise RuntimeError(f"membrane MG-PCG of mode pair {p} stopped at a relative residual {res:.1e} "
+                                   f"after {its} iterations")
+            iterations[p] = its
+            wp.launch(kps.store_membrane_kernel, dim=nn, inputs=[x, p, Z])
+        del gu, gv
+        shp = wp.array(_corner_table(fe, fe.quadrature[0]), **d)
+        cNd = wp.array(np.ascontiguousarray(np.asarray(cN, dtype=float)[fields]), **d)
+        he = wp.empty((len(fields), 4 * ne, npair), **d)
+        conn = wp.array(mesh.connectivity, dtype=wp.int32, device=dev)
+        wp.launch(kps.prestress_element_kernel, dim=(ne, npair), inputs=[conn, Z, S, shp, w, w_ref, cNd, he])
+        H = np.empty((len(fields), npair, nn))
+        out = wp.empty((npair, nn), **d)
+        for k in range(len(fields)):
+            wp.launch(kps.gather_nodes_kernel, dim=(npair, nn), inputs=[he[k], adj, out])
+            H[k] = out.numpy()
+    return H, iterations
