@@ -149,9 +149,10 @@ def test_a_kept_hierarchy_gives_the_same_modes():
 
 def test_device_blocks_give_the_host_blocks_modes(monkeypatch):
     """fe/blocks.py: the LOBPCG with its block vectors on the Warp device (the CUDA path, here forced on
-    the CPU device) takes the same iterations as with NumPy blocks and gives the same pairs: both
-    stop at the same residual tolerance from the same start, and differ only in the round-off of
-    their Gram sums (eigenvalues to 1e-10, far below the 1e-9 both hold against the direct solver)."""
+    the CPU device; its K and M then formed on the device from the device-assembled K and Ms) takes
+    the same iterations as with NumPy blocks and gives the same pairs: both stop at the same residual
+    tolerance from the same start, and differ only in the round-off of their Gram sums and operators
+    (eigenvalues to 1e-10, far below the 1e-9 both hold against the direct solver)."""
     from thermoflex_warp.fe import blocks
     fe, f0, V0, f1, V1, info1 = _both(16, 8)
     monkeypatch.setattr(blocks, "DEVICE_BLOCKS", "always")

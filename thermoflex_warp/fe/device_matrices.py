@@ -3,7 +3,7 @@
 Every matrix that the structure's solves need is, plate by plate, a combination of three matrices
 on one block layout (the plate's element pattern as 6 x 6 nodal blocks, FixedPattern.block_gather):
 the scalar mass Ms, the stiffness K and the geometric stiffness Kg (structure/resultant_kg.py).
-With dir(a) the direction of nodal dof a (w and its slopes: z; u: x; v: y; fe/plate.DOF_DIRECTION)
+With dir(a) the direction of nodal dof a (w and its slopes: z; u: x; v: y; fe/mesh.DOF_DIRECTION)
 and wP = C^T w the hub rate in plate axes (structure/bodies.py):
 
     M      = Ms o SAME,                 SAME[a, b] = [dir a = dir b]
@@ -23,7 +23,7 @@ import numpy as np
 import warp as wp
 import warp.sparse as wps
 
-from .plate import DOF_DIRECTION
+from .mesh import DOF_DIRECTION
 from ..kernels import multigrid as km
 from ..rotations import skew, skew_square
 

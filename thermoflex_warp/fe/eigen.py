@@ -27,6 +27,7 @@ outer iteration counts stay flat over the mesh ladder.  Stop: every wanted colum
 about tol^2 (relative), and the vectors are M-orthonormal to round-off.
 """
 import copy
+import functools
 
 import numpy as np
 import scipy.linalg as sla
@@ -35,7 +36,7 @@ import warp as wp
 import warp.sparse as wps
 
 from . import multigrid as mg
-from .blocks import HostBlocks, blocks_for
+from .blocks import DeviceBlocks, HostBlocks, blocks_for
 from ..kernels import blocks as kb
 from ..kernels import multigrid as km
 
@@ -66,24 +67,38 @@ class PlateEigen:
     application to host blocks of vectors over a set of positions of the full nodal dofs."""
 
     def __init__(self, fe, device=None, hierarchy=None):
+        from .device_matrices import SAME, PlateOperators
         self.device = device = device or fe.device
+        self.fe = fe
         self.mesh = fe.mesh
         self.fixed = mg.fixed_mask(fe.mesh, fe.root_inplane).ravel()
         self.nn = fe.mesh.n_nodes
-        Kc = mg.constrained(fe.K, self.fixed)
-        Mc = mg.constrained(fe.M, self.fixed)
-        self.Kh, self.Mh = Kc, Mc
         with wp.ScopedDevice(device):
-            self.K = mg.to_bsr(Kc, device)
-            self.M = mg.to_bsr(Mc, device)
-            if hierarchy is None:
-                self.mg = mg.Multigrid(Kc, fe.mesh, fe.root_inplane, device, coarsest_nodes=COARSEST_NODES, odd=ODD)
-            else:                       # a kept ladder (grids, P, R): only the operators are set, on a copy
-                self.mg = copy.copy(hierarchy).set_operator(self.K, host=Kc)
+            # with the device blocks (CUDA, fe/blocks.py) the constrained K and M are formed on the device
+            # from the plate's device-assembled K and Ms (M = Ms o SAME, fe/device_matrices.py): no host
+            # constrained copies nor BSR conversions (7.7 s at 580x290); on the CPU the host ones are faster
+            if device == fe.device and isinstance(blocks_for(device), DeviceBlocks):
+                ops = PlateOperators(fe, self.fixed)
+                self.K = ops.combine(np.zeros((6, 6)), 1.0)
+                self.M = ops.combine(SAME, 0.0)
+            else:
+                self.K, self.M = mg.to_bsr(self.Kh, device), mg.to_bsr(self.Mh, device)
+            ladder = mg.plate_hierarchy(fe, COARSEST_NODES, ODD) if hierarchy is None else hierarchy
+            # a kept ladder (grids, P, R): only the operators are set, on a copy
+            self.mg = copy.copy(ladder).set_operator(self.K)
             self._x = wp.zeros(self.nn, dtype=mg.vec6d, device=device)
             self._y = wp.zeros(self.nn, dtype=mg.vec6d, device=device)
         #: operator applications (columns) of K, M, the cycle and |K| since construction
         self.counts = {"K": 0, "M": 0, "T": 0, "A": 0}
+
+    @functools.cached_property
+    def Kh(self):
+        """The constrained K on the host (the dense solve of a small group), made on first use."""
+        return mg.constrained(self.fe.K, self.fixed)
+
+    @functools.cached_property
+    def Mh(self):
+        return mg.constrained(self.fe.M, self.fixed)
 
     @property
     def Kabs(self):

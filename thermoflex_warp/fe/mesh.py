@@ -17,6 +17,9 @@ from functools import cached_property
 
 import numpy as np
 
+#: direction (plate axes, 0 = x, 1 = y, 2 = z) of each of the six nodal dofs (w, w_x, w_y, w_xy, u, v)
+DOF_DIRECTION = np.array([2, 2, 2, 2, 0, 1])
+
 THERMAL_FIELDS = ("T0", "T1")
 STRUCTURAL_FIELDS = ("w", "w_x", "w_y", "w_xy", "u", "v")
 

@@ -17,12 +17,9 @@ import warp as wp
 from . import linalg
 from .assembly import FixedPattern
 from ..kernels import plate as kp
-from .mesh import PlateMesh, gauss_square
+from .mesh import DOF_DIRECTION, PlateMesh, gauss_square  # noqa: F401  (DOF_DIRECTION: importable from here)
 from ..laminate import Section, StackThermal
 from ..timing import timed
-
-#: direction (plate axes, 0 = x, 1 = y, 2 = z) of each of the six nodal dofs
-DOF_DIRECTION = np.array([2, 2, 2, 2, 0, 1])
 
 
 class PlateFE:
