@@ -14,10 +14,29 @@ vec6d = wp.types.vector(length=6, dtype=wp.float64)
 
 
 @wp.kernel
+def point_slopes_kernel(Phi: wp.array2d(dtype=wp.float64), dofs: wp.array2d(dtype=wp.int32),
+                        P: wp.array3d(dtype=wp.float64), Gx: wp.array3d(dtype=wp.float64),
+                        Gy: wp.array3d(dtype=wp.float64)):
+    """G[e, q, m] = (w_x, w_y) of mode m (Phi: full dofs x modes) at point q of element e, from the
+    element's bending dofs (local l with l mod 6 < 4) and the shape table P[q, l] = (N, N_x, N_y)."""
+    e, q, m = wp.tid()
+    gx = wp.float64(0.0)
+    gy = wp.float64(0.0)
+    for c in range(4):
+        for k in range(4):
+            l = 6 * c + k
+            v = Phi[dofs[e, l], m]
+            gx += P[q, l, 1] * v
+            gy += P[q, l, 2] * v
+    Gx[e, q, m] = gx
+    Gy[e, q, m] = gy
+
+
+@wp.kernel
 def pair_products_kernel(Gx: wp.array3d(dtype=wp.float64), Gy: wp.array3d(dtype=wp.float64),
                          w: wp.array(dtype=wp.float64), pm: wp.array(dtype=wp.int32), pn: wp.array(dtype=wp.int32),
                          S: wp.array3d(dtype=wp.float64)):
-    """S[e, p] = sum_q w_q (Gx_m Gx_n, Gy_m Gy_n, Gx_m Gy_n + Gy_m Gx_n), (m, n) = pair p, G the
+    """S[p, e] = sum_q w_q (Gx_m Gx_n, Gy_m Gy_n, Gx_m Gy_n + Gy_m Gx_n), (m, n) = pair p, G the
     modes' slopes at the element's points (e, q, mode)."""
     e, p = wp.tid()
     m, n = pm[p], pn[p]
@@ -29,9 +48,9 @@ def pair_products_kernel(Gx: wp.array3d(dtype=wp.float64), Gy: wp.array3d(dtype=
         sxx += w[q] * gxm * gxn
         syy += w[q] * gym * gyn
         sxy += w[q] * gxm * gyn + w[q] * gym * gxn
-    S[e, p, 0] = sxx
-    S[e, p, 1] = syy
-    S[e, p, 2] = sxy
+    S[p, e, 0] = sxx
+    S[p, e, 1] = syy
+    S[p, e, 2] = sxy
 
 
 @wp.kernel
@@ -41,7 +60,7 @@ def membrane_load_kernel(S: wp.array3d(dtype=wp.float64), A: wp.mat33d, dxc: wp.
     """The element's part of g = B_c^T A S (B_c the centre strains of the bilinear u, v): rows
     (4 e + corner), columns pairs."""
     e, p = wp.tid()
-    s = A * wp.vec3d(S[e, p, 0], S[e, p, 1], S[e, p, 2])
+    s = A * wp.vec3d(S[p, e, 0], S[p, e, 1], S[p, e, 2])
     for c in range(4):
         gu[4 * e + c, p] = dxc[c] * s[0] + dyc[c] * s[2]
         gv[4 * e + c, p] = dyc[c] * s[1] + dxc[c] * s[2]
@@ -100,9 +119,9 @@ def prestress_element_kernel(conn: wp.array2d(dtype=wp.int32), Z: wp.array3d(dty
             uy += shp[q, c, 2] * zu[c]
             vx += shp[q, c, 1] * zv[c]
             vy += shp[q, c, 2] * zv[c]
-        P0 = w[q] * ux - w_ref[q] * S[e, p, 0]
-        P1 = w[q] * vy - w_ref[q] * S[e, p, 1]
-        P2 = w[q] * (uy + vx) - w_ref[q] * S[e, p, 2]
+        P0 = w[q] * ux - w_ref[q] * S[p, e, 0]
+        P1 = w[q] * vy - w_ref[q] * S[p, e, 1]
+        P2 = w[q] * (uy + vx) - w_ref[q] * S[p, e, 2]
         for a in range(cN.shape[0]):
             val = cN[a, 0] * P0 + cN[a, 1] * P1 + cN[a, 2] * P2
             for c in range(4):

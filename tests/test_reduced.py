@@ -127,3 +127,30 @@ def test_mode_pair_sums_do_not_depend_on_the_row_blocks():
     assert scale > 0
     for got in tables:
         assert np.abs(got - direct).max() <= 1e-13 * scale
+
+
+def test_mode_pairs_on_the_device_equal_the_host_ones(device):
+    """prestress.ModePairs with ``device``: the modes' slopes at the points and the pair products S
+    (kernels/prestress.py) and the unit-load projection Phi^T Kg(N_k) Phi as one device Gram product
+    (fe/blocks.DeviceBlocks) against the host's sparse point operators, einsum chunks and BLAS.  The
+    same sums in other orders: a slope is a sum of 16 terms, an entry of S of 3 nq, a projected entry
+    of 3 ne terms, each within n eps sum|terms| of the exact sum; the test allows 1e-12 of the largest
+    entry for S, and for the projections the recursive-sum bound 2 (3 ne) eps |N| |S| plus the two
+    S tables' difference carried through, |N| |S_dev - S_host|."""
+    from thermoflex_warp.structure.prestress import ModePairs
+    case = load_case("aluminium-plate").override({"plate.0.mesh": [7, 4], "structure.modes": 6})
+    b = Structure(case, device).bodies[0]
+    host, dev = ModePairs(b.fe, b.Phi, chunk=2), ModePairs(b.fe, b.Phi, device=True)
+    ref = np.zeros((len(host.pairs), host.ne, 3))
+    for lo, *S in host.chunks():
+        ref[lo:lo + S[0].shape[1]] = np.stack(S, axis=-1).transpose(1, 0, 2)
+    got = dev.S_device.numpy()
+    assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max()
+    N = np.random.default_rng(5).standard_normal((4, host.ne, 3)) * np.array([1.0, 10.0, 100.0])
+    Kh, Kd = host.project_constant(N), dev.project_constant(N)
+    S_abs, dS = (np.abs(x).reshape(len(host.pairs), -1) for x in (ref, got - ref))
+    for k in range(4):
+        Nk = np.abs(N[k]).reshape(-1)
+        bound = host.unpack(2 * 3 * host.ne * np.finfo(float).eps * (S_abs @ Nk) + dS @ Nk)
+        assert np.all(np.abs(Kd[k] - Kh[k]) <= bound)
+        assert np.abs(Kh[k]).max() > 0

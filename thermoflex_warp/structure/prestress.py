@@ -22,11 +22,14 @@ Building H takes one membrane solve per mode pair, N (N + 1) / 2 of them (once p
 MG-PCG on the device where the structure's solves are "krylov", else multi-right-hand-side SuperLU); each step then costs one product H^T (T0 - T_ref) instead of a
 membrane solve on the full mesh, a full-mesh Kg assembly and its projection (docs/structure.md).
 """
+import functools
+
 import numpy as np
 import scipy.sparse as sp
 import warp as wp
 
 from ..kernels import plate as kp
+from ..kernels import prestress as kps
 from ..kernels import reduced as kr
 
 
@@ -56,23 +59,79 @@ class ModePairs:
     S_e,mn = sum over the element's points of w (G^m_x G^n_x, G^m_y G^n_y, G^m_x G^n_y + G^m_y G^n_x),
     so that for element-constant resultants N_e, Phi^T Kg(N) Phi [m, n] = sum_e N_e . S_e,mn."""
 
-    def __init__(self, fe, Phi_free, chunk=None):
+    def __init__(self, fe, Phi_free, chunk=None, device=False):
         self.fe = fe
         self.n_modes = Phi_free.shape[1]
         Phi = np.zeros((fe.n, self.n_modes))
         Phi[fe.free] = Phi_free
-        self.Dx, self.Dy, self.I = point_operators(fe)
+        self.Phi = Phi
         self.ne, (st, wq) = fe.mesh.n_elements, fe.quadrature
         self.nq = st.shape[0]
-        self.w = np.tile(wq * fe.mesh.a * fe.mesh.b, self.ne)[:, None]         # point weights [m^2]
-        self.w_ref = np.tile(wq, self.ne)[:, None]
+        self.wq, self.wq_ref = wq * fe.mesh.a * fe.mesh.b, np.asarray(wq, dtype=float)   # point weights [m^2], [-]
         self.direction = np.tile(np.arange(6), fe.mesh.n_nodes)
-        bend = np.flatnonzero(self.direction < 4)
-        self.Gx, self.Gy = self.Dx[:, bend] @ Phi[bend], self.Dy[:, bend] @ Phi[bend]   # slopes at the points
         N = self.n_modes
         self.pairs = [(i, j) for i in range(N) for j in range(i, N)]          # row-major upper triangle
         # rows m of the (m, n) pair table per pass: three (ne, rows, N) products of ~0.4 GB at most
         self.chunk = chunk or int(max(1, min(N, 5e7 // (self.ne * N))))
+        #: the pair products on the Warp device (S_device, project_constant by a device reduction)
+        self.device = bool(device)
+
+    @functools.cached_property
+    def _points(self):
+        return point_operators(self.fe)
+
+    @property
+    def Dx(self):
+        return self._points[0]
+
+    @property
+    def Dy(self):
+        return self._points[1]
+
+    @property
+    def I(self):
+        return self._points[2]
+
+    @functools.cached_property
+    def w(self):
+        return np.tile(self.wq, self.ne)[:, None]
+
+    @functools.cached_property
+    def w_ref(self):
+        return np.tile(self.wq_ref, self.ne)[:, None]
+
+    @functools.cached_property
+    def _slopes(self):
+        bend = np.flatnonzero(self.direction < 4)
+        return self.Dx[:, bend] @ self.Phi[bend], self.Dy[:, bend] @ self.Phi[bend]   # slopes at the points
+
+    @property
+    def Gx(self):
+        return self._slopes[0]
+
+    @property
+    def Gy(self):
+        return self._slopes[1]
+
+    @functools.cached_property
+    def S_device(self):
+        """S (pairs, ne, 3) on the device (kernels/prestress.py): the slopes at the points from the modes
+        and the element's shape table, then the point sums; no host point operators."""
+        fe = self.fe
+        dev = fe.device
+        d = dict(dtype=wp.float64, device=dev)
+        P = kp.point_shapes(wp.array(fe.quadrature[0], **d), fe.props, dev)          # (nq, 24, 3)
+        with wp.ScopedDevice(dev):
+            Gx = wp.empty((self.ne, self.nq, self.n_modes), **d)
+            Gy = wp.empty((self.ne, self.nq, self.n_modes), **d)
+            dofs = wp.array(fe.mesh.structural_element_dofs.astype(np.int32), dtype=wp.int32, device=dev)
+            wp.launch(kps.point_slopes_kernel, dim=Gx.shape,
+                      inputs=[wp.array(self.Phi, **d), dofs, wp.array(np.ascontiguousarray(P), **d), Gx, Gy])
+            pm, pn = (wp.array(np.array([p[k] for p in self.pairs], dtype=np.int32), dtype=wp.int32) for k in (0, 1))
+            S = wp.empty((len(self.pairs), self.ne, 3), **d)
+            wp.launch(kps.pair_products_kernel, dim=(self.ne, len(self.pairs)),
+                      inputs=[Gx, Gy, wp.array(self.wq, **d), pm, pn, S])
+        return S
 
     def chunks(self):
         """Yields (first pair index, Sxx, Syy, Sxy), each (ne, pairs in the chunk): the pairs of a
@@ -101,8 +160,17 @@ class ModePairs:
         return K
 
     def project_constant(self, N_elements):
-        """Phi^T Kg(N) Phi for each element-constant resultant field in N_elements (k, ne, 3)."""
+        """Phi^T Kg(N) Phi for each element-constant resultant field in N_elements (k, ne, 3): on the
+        device (``device``) as one Gram product of the (k, ne 3) fields with S (pairs, ne 3)
+        (fe/blocks.DeviceBlocks: chunked sums in a fixed order), else by the host chunks."""
         Ns = np.asarray(N_elements).reshape(len(N_elements), -1)                # (k, ne*3)
+        if self.device:
+            from ..fe.blocks import DeviceBlocks
+            ops = DeviceBlocks(self.fe.device)
+            S = self.S_device
+            out = ops.gram(wp.array(np.ascontiguousarray(Ns), dtype=wp.float64, device=self.fe.device),
+                           S.reshape((S.shape[0], S.shape[1] * 3)))
+            return [self.unpack(y) for y in out]
         out = np.zeros((Ns.shape[0], len(self.pairs)))
         for lo, Sxx, Syy, Sxy in self.chunks():
             S = np.stack([Sxx, Syy, Sxy], axis=1).reshape(3 * self.ne, -1)       # (ne*3, chunk)

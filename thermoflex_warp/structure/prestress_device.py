@@ -45,27 +45,21 @@ def _corner_table(fe, st):
 
 def build_H(stiffening, mp, fields, cN, rtol, maxiter=1000):
     """H (len(fields), pairs, n_nodes) on the host, built on the device (module docstring) from the
-    plate's ModePairs ``mp`` (slopes at the points, weights, pair order) and the stiffening's membrane
+    plate's ModePairs ``mp`` (its device pair products S, weights, pair order) and the stiffening's membrane
     multigrid.  Returns (H, the MG-PCG iterations of each pair)."""
     from ..fe import multigrid as mg
     fe = stiffening.body.fe
     dev = fe.device
     mesh = fe.mesh
-    ne, nq, N, nn = mp.ne, mp.nq, mp.n_modes, mesh.n_nodes
-    pm, pn = (np.array([p[k] for p in mp.pairs], dtype=np.int32) for k in (0, 1))
-    npair = pm.size
+    ne, nn = mp.ne, mesh.n_nodes
+    npair = len(mp.pairs)
     fixed = mg.fixed_mask(mesh, fe.root_inplane)
     d = dict(dtype=wp.float64, device=dev)
     centre = _corner_table(fe, [[0.5, 0.5]])[0]
     with wp.ScopedDevice(dev):
-        Gx = wp.array(np.ascontiguousarray(mp.Gx).reshape(ne, nq, N), **d)
-        Gy = wp.array(np.ascontiguousarray(mp.Gy).reshape(ne, nq, N), **d)
-        w = wp.array(np.ascontiguousarray(mp.w[:nq, 0]), **d)
-        w_ref = wp.array(np.ascontiguousarray(mp.w_ref[:nq, 0]), **d)
-        S = wp.empty((ne, npair, 3), **d)
-        wp.launch(kps.pair_products_kernel, dim=(ne, npair),
-                  inputs=[Gx, Gy, w, wp.array(pm, dtype=wp.int32), wp.array(pn, dtype=wp.int32), S])
-        del Gx, Gy
+        w = wp.array(np.ascontiguousarray(mp.wq), **d)
+        w_ref = wp.array(np.ascontiguousarray(mp.wq_ref), **d)
+        S = mp.S_device                                     # (pairs, ne, 3)
         adj = wp.array(node_rows(mesh), dtype=wp.int32, device=dev)
         A = wp.mat33d(*np.asarray(fe.section.A, dtype=float).ravel())
         gu_e, gv_e = wp.empty((4 * ne, npair), **d), wp.empty((4 * ne, npair), **d)

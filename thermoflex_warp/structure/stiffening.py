@@ -205,7 +205,7 @@ class ReducedStiffening:
             self.pairs = None
             self.unit = PatternStack([sp.csr_matrix(P.T @ (full.unit.combine(np.eye(12)[k]) @ P)) for k in range(12)])
             return
-        self.pairs = ModePairs(full.body.fe, body.Phi)
+        self.pairs = ModePairs(full.body.fe, body.Phi, device=full.columns_on_device())
         # Phi^T Kg(N_k) Phi by contracting the element-constant unit resultants with the mode products
         self.unit = PatternStack([sp.csr_matrix(K) for K in self.pairs.project_constant(full.unit_N)])
 
