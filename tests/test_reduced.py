@@ -154,3 +154,31 @@ def test_mode_pairs_on_the_device_equal_the_host_ones(device):
         bound = host.unpack(2 * 3 * host.ne * np.finfo(float).eps * (S_abs @ Nk) + dS @ Nk)
         assert np.all(np.abs(Kd[k] - Kh[k]) <= bound)
         assert np.abs(Kh[k]).max() > 0
+
+
+def test_reduced_invariants_from_the_device_products_equal_the_host_ones(monkeypatch):
+    """bodies.ReducedPlate on the device path (CUDA, forced here on the CPU device): Phi^T S_ij Phi,
+    Phi^T M Phi and Phi^T K Phi from the device products (S_ij x = mask_i Ms (mask_j x), K x) equal
+    the host's sparse products of the same matrices.  The same sums in other orders: an entry is a
+    sum over the free dofs of Phi_a (A Phi)_a, within 2 n eps sum |Phi| |A| |Phi| of each other
+    (n the terms of a row product, at most 6 x 9 a row here, plus nf for the outer sum).  The bundled
+    sandwich: a laminate with B != 0, so its modes carry u and v and every S_ij is exercised."""
+    from thermoflex_warp.fe import blocks
+    from thermoflex_warp.structure.bodies import ReducedPlate
+    case = load_case("sandwich-array").override({"plate.0.mesh": [8, 4], "structure.modes": 0})
+    full = Structure(case).bodies[0]
+    monkeypatch.setattr(blocks, "DEVICE_BLOCKS", "always")
+    dev = ReducedPlate(full, 16, "krylov")
+    Phi = dev.Phi
+    A = np.abs(Phi)
+    n = 54 + Phi.shape[0]
+    eps = np.finfo(float).eps
+    mats = [(dev.S[i][j], full.S[i][j]) for i in range(3) for j in range(3)] + [(dev.M, full.M), (dev.K, full.K)]
+    checked = 0
+    for got, Afull in mats:
+        ref = Phi.T @ (Afull @ Phi)
+        bound = 2 * n * eps * (A.T @ (abs(Afull) @ A))
+        assert np.all(np.abs(got.toarray() - ref) <= bound)
+        checked += np.abs(ref).max() > 0
+    assert checked >= 6
+    np.testing.assert_allclose(dev.M.toarray(), np.eye(16), atol=1e-9)        # M-orthonormal modes

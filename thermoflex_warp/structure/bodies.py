@@ -217,6 +217,28 @@ class FlexiblePlate:
         return [(self, q, qd, qdd)]
 
 
+def _device_setup(device) -> bool:
+    """The reduced setup's device path (the eigensolver's policy, fe/blocks.blocks_for: CUDA)."""
+    from ..fe.blocks import DeviceBlocks, blocks_for
+    return isinstance(blocks_for(device), DeviceBlocks)
+
+
+def _projections_device(fe, Phi):
+    """(Phi^T S_ij Phi (3 x 3 dense), Phi^T M Phi, Phi^T K Phi (CSR)) of a plate's modes from the device
+    products S_ij x = mask_i Ms (mask_j x) and K x (device_products.py), one mode at a time: no host
+    S_ij (3.4 s at 580x290) nor host sparse-dense products (6 s)."""
+    from .device_products import PlateProducts
+    pr = PlateProducts(fe)
+    n = Phi.shape[1]
+    PJ = np.empty((3, Phi.shape[0], n))               # P_j(Phi_m) = Ms (mask_j Phi_m), free rows
+    KPhi = np.empty_like(Phi)
+    for m in range(n):
+        PJ[:, :, m] = pr.directional(Phi[:, m])
+        KPhi[:, m] = pr.stiffness(Phi[:, m])
+    S = [[(pr.masks[i][:, None] * Phi).T @ PJ[j] for j in range(3)] for i in range(3)]
+    return S, sp.csr_matrix(sum(S[j][j] for j in range(3))), sp.csr_matrix(Phi.T @ KPhi)
+
+
 class ReducedPlate(FlexiblePlate):
     """The plate's elastic motion in N clamped modes: q_free = Phi eta, Phi M-orthonormal.
 
@@ -234,13 +256,16 @@ class ReducedPlate(FlexiblePlate):
         self.Phi = Phi
         self.nf = Phi.shape[1]
         self.C, self.root, self.rP = full.C, full.root, full.rP
-        self.S = [[sp.csr_matrix(Phi.T @ (full.S[i][j] @ Phi)) for j in range(3)] for i in range(3)]
+        if not full.is_wing and linear_solver == "krylov" and _device_setup(self.fe.device):
+            S, self.M, self.K = _projections_device(self.fe, Phi)
+        else:
+            S = [[Phi.T @ (full.S[i][j] @ Phi) for j in range(3)] for i in range(3)]
+            self.M, self.K = (sp.csr_matrix(Phi.T @ (A @ Phi)) for A in (full.M, full.K))
+        self.S = [[sp.csr_matrix(S[i][j]) for j in range(3)] for i in range(3)]
         from ..fe.assembly import PatternStack
         self.S_stack = PatternStack([self.S[i][j] for i in range(3) for j in range(3)])
         self.Sbar = full.Sbar @ Phi
         self.B0 = full.B0 @ Phi
-        self.M = sp.csr_matrix(Phi.T @ (full.M @ Phi))
-        self.K = sp.csr_matrix(Phi.T @ (full.K @ Phi))
         self.mass, self.s0, self.J00 = full.mass, full.s0, full.J00
         if full.D_joint is not None:
             self.D_joint = sp.csr_matrix(Phi.T @ (full.D_joint @ Phi))
