@@ -85,8 +85,8 @@ def status_kernel(change: wp.array(dtype=wp.float64), bad: wp.array(dtype=wp.int
 @wp.kernel
 def pass_change_kernel(T1: wp.array(dtype=wp.float64), T0: wp.array(dtype=wp.float64),
                        scale: wp.array(dtype=wp.float64), out: wp.array(dtype=wp.float64)):
-    """out[0] = max |scale (T1 - T0)|, out[1] = max |scale T1| (a non-finite value counts as +inf,
-    so that it never passes a convergence test)."""
+    """out[0] = max |scale (T1 - T0)|, out[1] = max |scale T1| (a non-finite value counts as +inf:
+    the caller, thermal_krylov.pass_change, turns that into NaN, which fails every test)."""
     i = wp.tid()
     d = wp.abs(scale[i] * (T1[i] - T0[i]))
     a = wp.abs(scale[i] * T1[i])

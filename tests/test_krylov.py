@@ -265,3 +265,19 @@ class _HostPasses:
 
     def __call__(self, *a, on_device=False, **kw):
         return self.inner(*a, on_device=False, **kw)
+
+
+def test_a_non_finite_pass_never_converges():
+    """thermal_krylov.pass_change: a non-finite T_{n+1} gives NaN for both the change and the size, so
+    that the coupled step's test dT <= tol max(Tref, 1 K) fails, as the host test's NaN does."""
+    import warp as wp
+    sim = _thermal_sim("cpu")
+    kr = sim.krylov().krylov
+    T = np.full(kr.n, 300.0)
+    T1 = T.copy()
+    T1[3] = np.nan
+    d, a = kr.pass_change(wp.array(T1, dtype=wp.float64, device="cpu"), wp.array(T, dtype=wp.float64, device="cpu"))
+    assert np.isnan(d) and np.isnan(a)
+    assert not (d <= 1e-6 * max(a, 1.0))
+    d, a = kr.pass_change(wp.array(T + 1.0, dtype=wp.float64, device="cpu"), wp.array(T, dtype=wp.float64, device="cpu"))
+    assert (d, a) == (float(np.max(np.abs(sim.scale * 1.0))), float(np.max(np.abs(sim.scale * 301.0))))

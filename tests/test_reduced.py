@@ -133,10 +133,12 @@ def test_mode_pairs_on_the_device_equal_the_host_ones(device):
     """prestress.ModePairs with ``device``: the modes' slopes at the points and the pair products S
     (kernels/prestress.py) and the unit-load projection Phi^T Kg(N_k) Phi as one device Gram product
     (fe/blocks.DeviceBlocks) against the host's sparse point operators, einsum chunks and BLAS.  The
-    same sums in other orders: a slope is a sum of 16 terms, an entry of S of 3 nq, a projected entry
-    of 3 ne terms, each within n eps sum|terms| of the exact sum; the test allows 1e-12 of the largest
-    entry for S, and for the projections the recursive-sum bound 2 (3 ne) eps |N| |S| plus the two
-    S tables' difference carried through, |N| |S_dev - S_host|."""
+    same sums in other orders: a slope is a sum of 16 terms (the element's bending dofs), so either
+    side's is within 16 eps Gabs of the exact one (Gabs the sum of the terms' magnitudes); an entry of
+    S sums nq point products (two for Sxy) of two slopes, so the two sides differ by at most
+    2 (2 16 + 2 nq + 2) eps sum_q w Gabs_m Gabs_n.  A projected entry sums 3 ne terms: the
+    recursive-sum bound 2 (3 ne) eps |N| |S| plus the two S tables' difference carried through,
+    |N| |S_dev - S_host|."""
     from thermoflex_warp.structure.prestress import ModePairs
     case = load_case("aluminium-plate").override({"plate.0.mesh": [7, 4], "structure.modes": 6})
     b = Structure(case, device).bodies[0]
@@ -145,7 +147,16 @@ def test_mode_pairs_on_the_device_equal_the_host_ones(device):
     for lo, *S in host.chunks():
         ref[lo:lo + S[0].shape[1]] = np.stack(S, axis=-1).transpose(1, 0, 2)
     got = dev.S_device.numpy()
-    assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max()
+    bend = np.flatnonzero(host.direction < 4)
+    ne, nq = host.ne, host.nq
+    gax, gay = ((abs(D[:, bend]) @ np.abs(host.Phi[bend])).reshape(ne, nq, -1) for D in (host.Dx, host.Dy))
+    m, n = np.array(host.pairs).T
+    w = host.wq[None, :, None]
+    absS = np.stack([(w * gax[:, :, m] * gax[:, :, n]).sum(1), (w * gay[:, :, m] * gay[:, :, n]).sum(1),
+                     (w * (gax[:, :, m] * gay[:, :, n] + gay[:, :, m] * gax[:, :, n])).sum(1)], axis=-1)
+    eps = np.finfo(float).eps
+    assert np.all(np.abs(got - ref) <= 2 * (2 * 16 + 2 * nq + 2) * eps * absS.transpose(1, 0, 2))
+    assert np.abs(ref).max() > 0
     N = np.random.default_rng(5).standard_normal((4, host.ne, 3)) * np.array([1.0, 10.0, 100.0])
     Kh, Kd = host.project_constant(N), dev.project_constant(N)
     S_abs, dS = (np.abs(x).reshape(len(host.pairs), -1) for x in (ref, got - ref))

@@ -64,7 +64,8 @@ def ineligible(fe) -> str | None:
 
 class PlateEigen:
     """The device operators of one plate (constrained K and M, the V-cycle on K) and their
-    application to host blocks of vectors over a set of positions of the full nodal dofs."""
+    application to blocks of vectors (host, or device blocks of fe/blocks.py) over a set of
+    positions of the full nodal dofs."""
 
     def __init__(self, fe, device=None, hierarchy=None):
         from .device_matrices import SAME, PlateOperators
@@ -83,7 +84,12 @@ class PlateEigen:
                 self.M = ops.combine(SAME, 0.0)
             else:
                 self.K, self.M = mg.to_bsr(self.Kh, device), mg.to_bsr(self.Mh, device)
-            ladder = mg.plate_hierarchy(fe, COARSEST_NODES, ODD) if hierarchy is None else hierarchy
+            if hierarchy is not None:
+                ladder = hierarchy
+            elif device == fe.device:
+                ladder = mg.plate_hierarchy(fe, COARSEST_NODES, ODD)          # the plate's kept ladder
+            else:
+                ladder = mg.Multigrid(None, fe.mesh, fe.root_inplane, device, coarsest_nodes=COARSEST_NODES, odd=ODD)
             # a kept ladder (grids, P, R): only the operators are set, on a copy
             self.mg = copy.copy(ladder).set_operator(self.K)
             self._x = wp.zeros(self.nn, dtype=mg.vec6d, device=device)
@@ -244,7 +250,8 @@ def _ritz(ops, S, BS, AS):
 
 
 def lobpcg(K, M, T, X, k, tol=TOL, maxiter=MAXITER, Kabs=None, ops=None):
-    """The k lowest eigenpairs of K x = lambda M x by LOBPCG from the block X (n, m >= k, host); K, M,
+    """The k lowest eigenpairs of K x = lambda M x by LOBPCG from the block X (host (n, m >= k), or a block
+    of ``ops``); K, M,
     T functions of blocks of ``ops`` (fe/blocks.py; default host NumPy blocks), T the preconditioner
     ~ K^-1.  A column has converged at a relative residual ||K x - theta M x|| / (theta ||M x||) <=
     max(tol, FLOOR x the round-off of K x: eps || |K| |x| || / (theta ||M x||)), ``Kabs`` the function
@@ -308,7 +315,7 @@ def lowest(op: PlateEigen, idx, count, tol=TOL, maxiter=MAXITER, guard=GUARD):
     if m < count:                                             # too small for a block method: dense
         Kd, Md = op.Kh[idx][:, idx].toarray(), op.Mh[idx][:, idx].toarray()
         lam, V = sla.eigh(Kd, Md, subset_by_index=[0, count - 1])
-        return lam, V, {"iterations": 0, "dense": True, "converged": True}
+        return lam, V, {"iterations": 0, "dense": True, "converged": True, "blocks": "dense"}
     ops = blocks_for(op.device)
     K, M, T, Kabs = op.operators(idx, ("K", "M", "T", "A"), blocks=ops)
     lam, V, info = lobpcg(K, M, T, op.coarse_start(idx, m, ops=ops), count, tol, maxiter, Kabs=Kabs, ops=ops)

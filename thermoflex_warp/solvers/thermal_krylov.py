@@ -109,6 +109,7 @@ class KrylovLinear:
                              M=self.M, check_every=0 if self.device_loop else 10, run=False)
         self._graph, self._graph_key, self._cg_it = None, None, None
         self.captures = 0                   # graphs captured (one per distinct set of flux buffers)
+        self._warm, self.graph_failed = False, False
         self._src, self._res = [None, None], [None, None]
         self._ref = (None, None)            # (host T_n, its ref) of the last start
         self.fluxes_at = None               # t -> device fluxes of the step being taken
@@ -156,12 +157,12 @@ class KrylovLinear:
             dest.assign(np.ascontiguousarray(host, dtype=np.float64))
 
     def _radiation(self, fluxes):
-        """Per plate: radiation residual and tangent at T_af, gathered into the global arrays."""
-        with timed("assembly"):
-            for i, (p, q) in enumerate(zip(self.system.plates, fluxes)):
-                lo, hi = int(self.system.offsets[i]), int(self.system.offsets[i + 1])
-                p.radiation_device(self.T_af[lo:hi], q, self.r_rad[lo:hi],
-                                   self.J_vals[self.nnz_offsets[i]:self.nnz_offsets[i + 1]])
+        """Per plate: radiation residual and tangent at T_af, gathered into the global arrays (timed by
+        the caller: a timer synchronises, which a graph capture must not)."""
+        for i, (p, q) in enumerate(zip(self.system.plates, fluxes)):
+            lo, hi = int(self.system.offsets[i]), int(self.system.offsets[i + 1])
+            p.radiation_device(self.T_af[lo:hi], q, self.r_rad[lo:hi],
+                               self.J_vals[self.nnz_offsets[i]:self.nnz_offsets[i + 1]])
 
     def midpoint(self, w):
         """Device array T_n + w (T_{n+1} - T_n) of the last step (the thermal state at t_n + w dt)."""
@@ -227,13 +228,27 @@ class KrylovLinear:
                 wp.launch(kv.status_kernel, dim=1, inputs=[self.change, self.bad, self._cg_it, self.status], device=dev)
 
     def _replay(self):
-        """Run :meth:`_iteration` as the kept CUDA graph (captured on first use and whenever its key,
-        the scheme's scalars, dt and the flux buffers, changed)."""
+        """Run :meth:`_iteration` as the kept CUDA graph, captured when its key (the flux buffers it
+        reads) is new.  The first iteration of a KrylovLinear runs as plain launches (its kernels
+        are then loaded before any capture); a capture that fails warns and leaves the plain
+        launches for the rest of the run."""
         key = tuple((f.ptr, f.shape) for f in self.fluxes)
         if self._graph is None or key != self._graph_key:
             self._graph = None
-            with wp.ScopedCapture(device=self.device) as capture:
-                self._iteration(timing=False)
+            if not self._warm:
+                self._warm = True
+                self._iteration()
+                return
+            try:
+                with wp.ScopedCapture(device=self.device) as capture:
+                    self._iteration(timing=False)
+            except Exception as err:                      # noqa: BLE001 (any capture failure: plain launches)
+                import warnings
+                warnings.warn(f"the thermal Newton iteration could not be captured as a CUDA graph ({err}); "
+                              "plain launches from here on")
+                self.graph_failed = True
+                self._iteration()
+                return
             self._graph, self._graph_key = capture.graph, key
             self.captures += 1
         with timed("solve"):
@@ -241,7 +256,7 @@ class KrylovLinear:
 
     def graphed(self):
         """True where the iteration runs as one CUDA graph (CUDA, conditional graph nodes, :data:`GRAPHS`)."""
-        return bool(GRAPHS and self.device_loop)
+        return bool(GRAPHS and self.device_loop and not self.graph_failed)
 
     def iterate(self):
         if self.graphed():
@@ -296,5 +311,7 @@ class KrylovLinear:
         """(max |scale (T1 - T0)|, max |scale T1|) [K] of two device dof vectors, one host read."""
         self._pass.zero_()
         wp.launch(kv.pass_change_kernel, dim=self.n, inputs=[T1, T0, self.scale, self._pass], device=self.device)
-        d, a = self._pass.numpy()
-        return float(d), float(a)
+        d, a = (float(v) for v in self._pass.numpy())
+        if not (np.isfinite(d) and np.isfinite(a)):      # a non-finite field (the kernel's +inf): NaN, which
+            return np.nan, np.nan                        # fails every comparison, as the host test's would
+        return d, a

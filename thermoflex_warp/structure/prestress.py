@@ -191,7 +191,7 @@ class ReducedThermalPrestress:
         self.pairs = mp.pairs
         H = None
         #: how H was built: "device" (prestress_device.py, MG-PCG membrane solves) or "host" (SuperLU)
-        self.built_on = "host"
+        self.built_on, self.membrane_iterations = "host", None
         if stiffening.columns_on_device():
             from .prestress_device import build_H
             try:
@@ -200,6 +200,7 @@ class ReducedThermalPrestress:
             except RuntimeError as err:
                 import warnings
                 warnings.warn(f"{err}: the prestress operator is built on the host (SuperLU)")
+                stiffening.multigrid = None           # as solve_membrane does after a failed solve
         if H is None:
             H = self._host_H(stiffening, mp)
         self.H = H                                                              # (fields, pairs, n_nodes)
