@@ -33,7 +33,8 @@ def _close(got, ref, bound):
 
 @pytest.mark.parametrize("two", [False, True])
 def test_products_equal_the_host_matrices(two):
-    """B(q) (B0 + S_ij q), the Coriolis force 2 sum_ij skew(wP)_ij S_ij q', M a, and the elastic forces
+    """B(q) (B0 + S_ij q), the second moment's q^T S_ij q, the Coriolis force 2 sum_ij skew(wP)_ij S_ij q',
+    M a, and the elastic forces
     -(D q' + K q + ...) of a plate (two plates: their own axes) against the host CSR products."""
     host, dev = _structures(two)
     assert not host.on_device and dev.on_device and isinstance(dev.mass_operator, DeviceMass)
@@ -49,6 +50,10 @@ def test_products_equal_the_host_matrices(two):
             for j in range(3):
                 _close(Bd[i, j], Bh[i, j], bound)
         _close(bd.coriolis(w, qdp), bh.coriolis(w, qdp), 2 * np.abs(w).max() * 3 * (Ms @ np.abs(qdp)))
+        # the second moment's Q_ij = q^T S_ij q: (mask_i q) . P_j on the device path; each S_ij q entry within
+        # 64 eps Ms|q| (above), and the outer sum of nf terms reordered: (64 + nf) eps |q|^T Ms |q|
+        bq = (64 + qp.size) * EPS * (np.abs(qp) @ (Ms @ np.abs(qp)))
+        assert np.all(np.abs(bd.second_moment_P(qp, Bd) - bh.second_moment_P(qp, Bh)) <= bq)
     _close(dev.mass_operator @ a, host.M_ff @ a, abs(host.M_ff) @ np.abs(a))
     Bs_h, Bs_d = host.state_terms(q)[0], dev.state_terms(q)[0]
     fh, fd = host.elastic_forces(w, q, qd, Bs_h), dev.elastic_forces(w, q, qd, Bs_d)

@@ -103,7 +103,11 @@ class FlexiblePlate:
         B = self.B(q) if B is None else B
         # (9, nf) matrix-vector products (BLAS) rather than einsum over (3, 3, nf): 1e6-dof plates
         P = (self.B0.reshape(9, -1) @ q).reshape(3, 3).T    # P_ij = int rho rho0_i (N q)_j = q . B0_ji
-        Q = ((B - self.B0).reshape(9, -1) @ q).reshape(3, 3)  # Q_ij = q^T S_ij q
+        if self.products is not None:                        # Q_ij = (mask_i q) . P_j(q): no (3, 3, nf) temporary
+            pr = self.products
+            Q = (pr.masks * q) @ pr.directional(q).T
+        else:
+            Q = ((B - self.B0).reshape(9, -1) @ q).reshape(3, 3)  # Q_ij = q^T S_ij q
         return self.J00 + P + P.T + Q
 
     def inertia(self, q, B=None):
