@@ -16,7 +16,7 @@ import numpy as np
 import warp as wp
 import warp.sparse as wps
 
-from ..fe.device_matrices import free_part, nodal_vector
+from ..kernels import blocks as kb
 from ..kernels import multigrid as km
 
 #: how many recent vectors' directional products a plate keeps (q, q', a of an iteration)
@@ -33,15 +33,31 @@ class PlateProducts:
         dirs = fe.direction[self.free]
         #: (3, nf) 1 where a free dof has direction j (x: u, y: v, z: w and its slopes)
         self.masks = np.stack([(dirs == j).astype(float) for j in range(3)])
-        nn = fe.mesh.n_nodes
+        nn, nf = fe.mesh.n_nodes, self.free.size
         new = lambda: wp.zeros(nn, dtype=km.vec6d, device=self.device)
         self._x, self._y = new(), new()
         self._parts = [new() for _ in range(3)]
-        self._out = wp.zeros((3, nn), dtype=km.vec6d, device=self.device)    # one copy back for the three
+        self._out = wp.zeros((3, nn), dtype=km.vec6d, device=self.device)    # the three P_j, nodal
+        # the free-dof <-> nodal maps on the device: a host vector crosses as its nf entries, no
+        # host full-length copy nor fancy indexing (31 ms a product at 1e6 dofs on an H200 host)
+        self._free_d = wp.array(self.free.astype(np.int32), dtype=wp.int32, device=self.device)
+        self._xf = wp.zeros((1, nf), dtype=wp.float64, device=self.device)
+        self._Pf = wp.zeros((3, nf), dtype=wp.float64, device=self.device)
         self._kept = []                      # [(x, P)] most recent first
+        self._cuda = wp.get_device(self.device).is_cuda
+
+    def _flat(self, v):
+        return v.view(wp.float64).reshape((6 * v.shape[0],))
 
     def _upload(self, x):
-        nodal_vector(x, self.free, self.n, self._x)
+        self._xf.assign(np.ascontiguousarray(x, dtype=np.float64).reshape(1, -1))
+        self._x.zero_()
+        wp.launch(kb.scatter_row_kernel, dim=self.free.size, inputs=[self._xf, 0, self._free_d, self._flat(self._x)],
+                  device=self.device)
+
+    def _gather(self, y, row, out):
+        wp.launch(kb.gather_row_kernel, dim=self.free.size, inputs=[self._flat(y), self._free_d, row, out],
+                  device=self.device)
 
     def directional(self, x) -> np.ndarray:
         """(3, nf): P_j = Ms (mask_j x) on the free rows, so that S_ij x = mask_i P_j."""
@@ -53,7 +69,10 @@ class PlateProducts:
         km.split_directions(self._x, *self._parts)
         for j in range(3):
             wps.bsr_mv(self.Ms, self._parts[j], self._out[j], alpha=1.0, beta=0.0)
-        P = np.take(self._out.numpy().reshape(3, -1), self.free, axis=1)     # C order (B's (3, 3, nf) too)
+            self._gather(self._out[j], j, self._Pf)
+        P = self._Pf.numpy()                                                    # C order (B's (3, 3, nf) too)
+        if not self._cuda:                   # on the CPU numpy() is a view of the buffer the next product reuses
+            P = P.copy()
         self._kept = [(x.copy(), P)] + self._kept[:KEEP - 1]
         return P
 
@@ -63,9 +82,10 @@ class PlateProducts:
 
     def stiffness(self, x) -> np.ndarray:
         """K x (free dofs)."""
-        self._upload(np.asarray(x, dtype=float))
+        self._upload(x)
         wps.bsr_mv(self.K, self._x, self._y, alpha=1.0, beta=0.0)
-        return free_part(self._y, self.free)
+        self._gather(self._y, 0, self._xf)
+        return self._xf.numpy()[0].copy()
 
 
 class DeviceMass:
