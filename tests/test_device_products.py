@@ -34,8 +34,8 @@ def _close(got, ref, bound):
 @pytest.mark.parametrize("two", [False, True])
 def test_products_equal_the_host_matrices(two):
     """B(q) (B0 + S_ij q), the second moment's q^T S_ij q, the Coriolis force 2 sum_ij skew(wP)_ij S_ij q',
-    M a, and the elastic forces
-    -(D q' + K q + ...) of a plate (two plates: their own axes) against the host CSR products."""
+    M a, and the elastic forces -(D q' + K q + ...) of a plate (two plates: their own axes) against the
+    host CSR products."""
     host, dev = _structures(two)
     assert not host.on_device and dev.on_device and isinstance(dev.mass_operator, DeviceMass)
     rng = np.random.default_rng(11)
