@@ -134,30 +134,6 @@ def abs_blocks(values):
 
 
 @wp.kernel
-def scatter_column_kernel(X: wp.array2d(dtype=wp.float64), j: int, idx: wp.array(dtype=wp.int32),
-                          out: wp.array(dtype=wp.float64)):
-    """out[idx[i]] = X[i, j]: column j of a block onto its positions of a full vector."""
-    i = wp.tid()
-    out[idx[i]] = X[i, j]
-
-
-@wp.kernel
-def gather_column_kernel(y: wp.array(dtype=wp.float64), idx: wp.array(dtype=wp.int32), j: int,
-                         out: wp.array2d(dtype=wp.float64)):
-    """out[i, j] = y[idx[i]]."""
-    i = wp.tid()
-    out[i, j] = y[idx[i]]
-
-
-def scatter_column(X, j, idx, out):
-    wp.launch(scatter_column_kernel, dim=idx.shape[0], inputs=[X, int(j), idx, out], device=X.device)
-
-
-def gather_column(y, idx, j, out):
-    wp.launch(gather_column_kernel, dim=idx.shape[0], inputs=[y, idx, int(j), out], device=y.device)
-
-
-@wp.kernel
 def block_dots_kernel(V: wp.array2d(dtype=vec6d), w: wp.array(dtype=vec6d), chunk: int,
                       out: wp.array2d(dtype=wp.float64)):
     """out[i, b] = sum over nodes t of chunk b of V[i, t] . w[t]: partial inner products of the rows

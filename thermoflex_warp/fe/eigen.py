@@ -31,7 +31,6 @@ import functools
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.sparse as sp
 import warp as wp
 import warp.sparse as wps
 
@@ -116,27 +115,12 @@ class PlateEigen:
 
     def _apply(self, kind, X, idx):
         """K, M, |K| or the cycle ("K", "M", "A", "T") on each column of the host block X (len(idx), c)
-        on the full-dof positions idx (a device int32 array): the block goes to the device once, each
-        column is scattered into and gathered from the nodal vectors there, the result comes back once
-        (per-column host fancy indexing of 1e6 entries was most of the 580x290 LOBPCG's host time)."""
-        X = np.ascontiguousarray(X, dtype=np.float64)
-        with wp.ScopedDevice(self.device):
-            Xd = wp.array(X, dtype=wp.float64, device=self.device)
-            Yd = wp.empty_like(Xd)
-            xf = self._x.view(wp.float64).reshape((6 * self.nn,))
-            yf = self._y.view(wp.float64).reshape((6 * self.nn,))
-            A = self.Kabs if kind == "A" else (self.M if kind == "M" else self.K)     # (unused for "T")
-            self._x.zero_()                        # the positions off idx stay zero
-            for j in range(X.shape[1]):
-                km.scatter_column(Xd, j, idx, xf)
-                if kind == "T":
-                    self.mg.apply(self._x, self._y)
-                else:
-                    wps.bsr_mv(A, self._x, self._y, alpha=1.0, beta=0.0)
-                km.gather_column(yf, idx, j, Yd)
-            out = Yd.numpy()
-        self.counts[kind] += X.shape[1]
-        return out
+        on the full-dof positions idx (a device int32 array): the block goes to the device once (as
+        the (c, len(idx)) device block of :meth:`_apply_blocks`), each column is scattered into and
+        gathered from the nodal vectors there, the result comes back once (per-column host fancy
+        indexing of 1e6 entries was most of the 580x290 LOBPCG's host time)."""
+        Xd = wp.array(np.ascontiguousarray(np.asarray(X, dtype=np.float64).T), dtype=wp.float64, device=self.device)
+        return self._apply_blocks(kind, Xd, idx).numpy().T
 
     def _apply_blocks(self, kind, X, idx):
         """:meth:`_apply` for a device block X (c, len(idx)) (fe/blocks.DeviceBlocks): no host copy."""
