@@ -25,9 +25,10 @@ diagonal, the CG loop and the correction's update) is captured once as one CUDA 
 for every later iteration (:data:`GRAPHS`): a kernel's scalar arguments are baked into the graph, so
 the step's scalars (dt, alpha_m, alpha_f, gamma and their products) are read from a device array
 (``coef``, kernels/vector.COEF) written before each replay, and the graph is keyed by the flux
-buffers it reads, captured again when they change.  The CG's own while-loop is then a conditional node inside that graph,
-so Warp does not build and free a graph per CG call.  The replay runs the same kernels, in the
-same order, on the same arrays, so it equals the plain launches bit for bit (the CUDA test).
+buffers it reads, captured again when they change.  The CG's own while-loop is then a conditional
+node inside that graph, so Warp does not build and free a graph per CG call.  The replay runs the
+same kernels, in the same order, on the same arrays, so it equals the plain launches bit for bit
+(the CUDA test).
 """
 from contextlib import contextmanager
 

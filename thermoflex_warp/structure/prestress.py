@@ -18,8 +18,9 @@ and by the symmetry of K_mm (the adjoint: u . g = f . z for K_mm u = f, K_mm z =
 (w_ref the reference-element weight of the point, B_c the centre strains, eps(z) = (z_u,x, z_v,y,
 z_u,y + z_v,x)), so that H_a[mn] = I^T (cN_a . [w eps(z_mn) - w_ref S_mn]) with I the bilinear
 interpolation to the points.
-Building H takes one membrane solve per mode pair, N (N + 1) / 2 of them (once per mesh and basis:
-MG-PCG on the device where the structure's solves are "krylov", else multi-right-hand-side SuperLU); each step then costs one product H^T (T0 - T_ref) instead of a
+Building H takes one membrane solve per mode pair, N (N + 1) / 2 of them, once per mesh and basis:
+on CUDA with the "krylov" solves by MG-PCG on the device (prestress_device.py), else by
+multi-right-hand-side SuperLU.  Each step then costs one product H^T (T0 - T_ref) instead of a
 membrane solve on the full mesh, a full-mesh Kg assembly and its projection (docs/structure.md).
 """
 import functools

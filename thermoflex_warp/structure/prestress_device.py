@@ -14,8 +14,8 @@ gathered per node in a fixed order.  Only H comes back, once.  The host build to
 
 Applies where the stiffening sends its many-column membrane work to the device
 (PlateStiffening.columns_on_device: a membrane multigrid, the "krylov" solves of plates clamped to
-the hub, on CUDA; on the CPU SuperLU is the faster); a membrane solve that does not reach its tolerance raises, and prestress.py then builds H
-on the host.
+the hub, on CUDA; on the CPU SuperLU is the faster); a membrane solve that does not reach its
+tolerance raises, and prestress.py then builds H on the host.
 """
 import numpy as np
 import warp as wp
