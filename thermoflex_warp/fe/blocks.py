@@ -134,7 +134,12 @@ class DeviceBlocks:
         return out
 
 
+def on_device(device) -> bool:
+    """True where the reduced setup's dense work (the eigensolver's blocks and operators, the reduced
+    plate's projections) runs on ``device`` itself (see :data:`DEVICE_BLOCKS`)."""
+    return DEVICE_BLOCKS == "always" or (DEVICE_BLOCKS == "cuda" and wp.get_device(device).is_cuda)
+
+
 def blocks_for(device):
-    """The block backend of the eigensolver on ``device`` (see :data:`DEVICE_BLOCKS`)."""
-    on = DEVICE_BLOCKS == "always" or (DEVICE_BLOCKS == "cuda" and wp.get_device(device).is_cuda)
-    return DeviceBlocks(device) if on else HostBlocks()
+    """The block backend of the eigensolver on ``device`` (:func:`on_device`)."""
+    return DeviceBlocks(device) if on_device(device) else HostBlocks()

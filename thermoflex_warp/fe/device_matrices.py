@@ -49,6 +49,11 @@ def nodal_vector(x, free, n, out=None, device=None) -> wp.array:
     return out
 
 
+def flat_view(v: wp.array) -> wp.array:
+    """The vec6d nodal vector v as a float64 array of its 6 n dofs (a view, no copy)."""
+    return v.view(wp.float64).reshape((6 * v.shape[0],))
+
+
 def free_part(y, free) -> np.ndarray:
     """The free-dof entries (host) of the device vec6d nodal vector y."""
     return y.numpy().ravel()[free]

@@ -35,7 +35,8 @@ import warp as wp
 import warp.sparse as wps
 
 from . import multigrid as mg
-from .blocks import DeviceBlocks, HostBlocks, blocks_for
+from .blocks import HostBlocks, blocks_for, on_device
+from .device_matrices import flat_view
 from ..kernels import blocks as kb
 from ..kernels import multigrid as km
 
@@ -77,7 +78,7 @@ class PlateEigen:
             # with the device blocks (CUDA, fe/blocks.py) the constrained K and M are formed on the device
             # from the plate's device-assembled K and Ms (M = Ms o SAME, fe/device_matrices.py): no host
             # constrained copies nor BSR conversions (7.7 s at 580x290); on the CPU the host ones are faster
-            if device == fe.device and isinstance(blocks_for(device), DeviceBlocks):
+            if device == fe.device and on_device(device):
                 ops = PlateOperators(fe, self.fixed)
                 self.K = ops.combine(np.zeros((6, 6)), 1.0)
                 self.M = ops.combine(SAME, 0.0)
@@ -126,8 +127,7 @@ class PlateEigen:
         """:meth:`_apply` for a device block X (c, len(idx)) (fe/blocks.DeviceBlocks): no host copy."""
         with wp.ScopedDevice(self.device):
             Y = wp.empty_like(X)
-            xf = self._x.view(wp.float64).reshape((6 * self.nn,))
-            yf = self._y.view(wp.float64).reshape((6 * self.nn,))
+            xf, yf = flat_view(self._x), flat_view(self._y)
             A = self.Kabs if kind == "A" else (self.M if kind == "M" else self.K)     # (unused for "T")
             self._x.zero_()
             for j in range(X.shape[0]):
@@ -169,7 +169,7 @@ class PlateEigen:
                 for k in reversed(range(len(self.mg.P))):
                     wps.bsr_mv(self.mg.P[k], xs[k + 1], xs[k], alpha=1.0, beta=0.0)
                 wp.launch(kb.gather_row_kernel, dim=idx.size,
-                          inputs=[xs[0].view(wp.float64).reshape((6 * self.nn,)), idx_d, j, Z], device=dev)
+                          inputs=[flat_view(xs[0]), idx_d, j, Z], device=dev)
         return cdofs, Z
 
     def coarse_start(self, idx, m, seed=0, ops=None):

@@ -30,7 +30,7 @@ node inside that graph, so Warp does not build and free a graph per CG call.  Th
 same kernels, in the same order, on the same arrays, so it equals the plain launches bit for bit
 (the CUDA test).
 """
-from contextlib import contextmanager
+from contextlib import nullcontext
 
 import numpy as np
 import warp as wp
@@ -43,11 +43,6 @@ from .integrator import non_finite_residual
 
 #: capture the Newton iteration as one CUDA graph where the device supports conditional nodes
 GRAPHS = True
-
-
-@contextmanager
-def _untimed():
-    yield
 
 
 class KrylovLinear:
@@ -208,9 +203,9 @@ class KrylovLinear:
         dev, n = self.device, self.n
         wp.launch(kv.alpha_states_kernel, dim=n, inputs=[self.T_n, self.V_n, self.V1, self.coef, self.T_af, self.V_am],
                   device=dev)
-        with timed("assembly") if timing else _untimed():
+        with timed("assembly") if timing else nullcontext():
             self._radiation(self.fluxes)
-        with timed("solve") if timing else _untimed():
+        with timed("solve") if timing else nullcontext():
             wps.bsr_mv(self.Cm, self.V_am, self.R, alpha=1.0, beta=0.0)
             wps.bsr_mv(self.Km, self.T_af, self.R, alpha=1.0, beta=1.0)
             self.bad.zero_()

@@ -221,12 +221,6 @@ class FlexiblePlate:
         return [(self, q, qd, qdd)]
 
 
-def _device_setup(device) -> bool:
-    """The reduced setup's device path (the eigensolver's policy, fe/blocks.blocks_for: CUDA)."""
-    from ..fe.blocks import DeviceBlocks, blocks_for
-    return isinstance(blocks_for(device), DeviceBlocks)
-
-
 def _projections_device(fe, Phi):
     """(Phi^T S_ij Phi (3 x 3 dense), Phi^T M Phi, Phi^T K Phi (CSR)) of a plate's modes from the device
     products S_ij x = mask_i Ms (mask_j x) and K x (device_products.py), one mode at a time: no host
@@ -260,7 +254,8 @@ class ReducedPlate(FlexiblePlate):
         self.Phi = Phi
         self.nf = Phi.shape[1]
         self.C, self.root, self.rP = full.C, full.root, full.rP
-        if not full.is_wing and linear_solver == "krylov" and _device_setup(self.fe.device):
+        from ..fe.blocks import on_device                       # the eigensolver's policy: CUDA
+        if not full.is_wing and linear_solver == "krylov" and on_device(self.fe.device):
             S, self.M, self.K = _projections_device(self.fe, Phi)
         else:
             S = [[Phi.T @ (full.S[i][j] @ Phi) for j in range(3)] for i in range(3)]

@@ -16,6 +16,7 @@ import numpy as np
 import warp as wp
 import warp.sparse as wps
 
+from ..fe.device_matrices import flat_view
 from ..kernels import blocks as kb
 from ..kernels import multigrid as km
 
@@ -46,17 +47,14 @@ class PlateProducts:
         self._kept = []                      # [(x, P)] most recent first
         self._cuda = wp.get_device(self.device).is_cuda
 
-    def _flat(self, v):
-        return v.view(wp.float64).reshape((6 * v.shape[0],))
-
     def _upload(self, x):
         self._xf.assign(np.ascontiguousarray(x, dtype=np.float64).reshape(1, -1))
         self._x.zero_()
-        wp.launch(kb.scatter_row_kernel, dim=self.free.size, inputs=[self._xf, 0, self._free_d, self._flat(self._x)],
+        wp.launch(kb.scatter_row_kernel, dim=self.free.size, inputs=[self._xf, 0, self._free_d, flat_view(self._x)],
                   device=self.device)
 
     def _gather(self, y, row, out):
-        wp.launch(kb.gather_row_kernel, dim=self.free.size, inputs=[self._flat(y), self._free_d, row, out],
+        wp.launch(kb.gather_row_kernel, dim=self.free.size, inputs=[flat_view(y), self._free_d, row, out],
                   device=self.device)
 
     def directional(self, x) -> np.ndarray:

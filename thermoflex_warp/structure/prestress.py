@@ -77,42 +77,18 @@ class ModePairs:
         #: the pair products on the Warp device (S_device, project_constant by a device reduction)
         self.device = bool(device)
 
-    @functools.cached_property
-    def _points(self):
-        return point_operators(self.fe)
-
-    @property
-    def Dx(self):
-        return self._points[0]
-
-    @property
-    def Dy(self):
-        return self._points[1]
-
-    @property
-    def I(self):
-        return self._points[2]
-
-    @functools.cached_property
-    def w(self):
-        return np.tile(self.wq, self.ne)[:, None]
-
-    @functools.cached_property
-    def w_ref(self):
-        return np.tile(self.wq_ref, self.ne)[:, None]
+    # the host path's point operators, point weights and modal slopes, made on first use
+    _points = functools.cached_property(lambda self: point_operators(self.fe))
+    Dx, Dy, I = (property(lambda self, k=k: self._points[k]) for k in range(3))
+    w = functools.cached_property(lambda self: np.tile(self.wq, self.ne)[:, None])
+    w_ref = functools.cached_property(lambda self: np.tile(self.wq_ref, self.ne)[:, None])
 
     @functools.cached_property
     def _slopes(self):
         bend = np.flatnonzero(self.direction < 4)
         return self.Dx[:, bend] @ self.Phi[bend], self.Dy[:, bend] @ self.Phi[bend]   # slopes at the points
 
-    @property
-    def Gx(self):
-        return self._slopes[0]
-
-    @property
-    def Gy(self):
-        return self._slopes[1]
+    Gx, Gy = (property(lambda self, k=k: self._slopes[k]) for k in range(2))
 
     @functools.cached_property
     def S_device(self):
