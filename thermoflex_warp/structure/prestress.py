@@ -166,13 +166,14 @@ class ReducedThermalPrestress:
         #: the through-thickness fields whose resultants load the membrane (T0 alone for a symmetric stack)
         self.fields = [a for a in range(stack.nf) if np.any(stack.thermal_N[a] != 0.0)]
         self.pairs = mp.pairs
-        H = None
+        H, H_dev = None, None
         #: how H was built: "device" (prestress_device.py, MG-PCG membrane solves) or "host" (SuperLU)
         self.built_on, self.membrane_iterations = "host", None
         if stiffening.columns_on_device():
             from .prestress_device import build_H
             try:
-                H, self.membrane_iterations = build_H(stiffening, mp, self.fields, stack.thermal_N, stiffening.rtol)
+                H, H_dev, self.membrane_iterations = build_H(stiffening, mp, self.fields, stack.thermal_N,
+                                                             stiffening.rtol)
                 self.built_on = "device"
             except RuntimeError as err:
                 import warnings
@@ -185,7 +186,7 @@ class ReducedThermalPrestress:
         self.nf = stack.nf
         self.offsets = [float(stack.T_ref * stack.uniform[a]) for a in self.fields]
         dev = fe.device
-        self._H = [wp.array(Hk, dtype=wp.float64, device=dev) for Hk in H]
+        self._H = H_dev or [wp.array(Hk, dtype=wp.float64, device=dev) for Hk in H]     # built there: kept
         self._partial = wp.zeros((H.shape[1], int(min(1024, H.shape[2]))), dtype=wp.float64, device=dev)
         self._y = wp.zeros(H.shape[1], dtype=wp.float64, device=dev)
 

@@ -44,9 +44,10 @@ def _corner_table(fe, st):
 
 
 def build_H(stiffening, mp, fields, cN, rtol, maxiter=1000):
-    """H (len(fields), pairs, n_nodes) on the host, built on the device (module docstring) from the
+    """H (len(fields), pairs, n_nodes) on the host and per field on the device, built on the device
+    (module docstring) from the
     plate's ModePairs ``mp`` (its device pair products S, weights, pair order) and the stiffening's membrane
-    multigrid.  Returns (H, the MG-PCG iterations of each pair)."""
+    multigrid.  Returns (H, its device arrays, the MG-PCG iterations of each pair)."""
     from ..fe import multigrid as mg
     fe = stiffening.body.fe
     dev = fe.device
@@ -90,9 +91,8 @@ def build_H(stiffening, mp, fields, cN, rtol, maxiter=1000):
         he = wp.empty((len(fields), 4 * ne, npair), **d)
         conn = wp.array(mesh.connectivity, dtype=wp.int32, device=dev)
         wp.launch(kps.prestress_element_kernel, dim=(ne, npair), inputs=[conn, Z, S, shp, w, w_ref, cNd, he])
-        H = np.empty((len(fields), npair, nn))
-        out = wp.empty((npair, nn), **d)
-        for k in range(len(fields)):
+        Hd = [wp.empty((npair, nn), **d) for _ in fields]
+        for k, out in enumerate(Hd):
             wp.launch(kps.gather_nodes_kernel, dim=(npair, nn), inputs=[he[k], adj, out])
-            H[k] = out.numpy()
-    return H, iterations
+        H = np.stack([out.numpy() for out in Hd])
+    return H, Hd, iterations
