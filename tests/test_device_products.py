@@ -46,9 +46,20 @@ def test_products_equal_the_host_matrices(two):
         bound = Ms @ np.abs(qp)
         Bh, Bd = bh.B(qp), bd.B(qp)
         assert np.abs(Bh - bh.B0).max() > 1e-3 * np.abs(Bh).max()              # S q matters here
+        Bfull = np.asarray(Bd)                    # the compact rows (DirectionalB) as the (3, 3, nf) array
+        off = np.broadcast_to(bd.products.masks[:, None, :] == 0.0, Bh.shape)   # rows i other than the dof's direction
+        assert Bfull.shape == Bh.shape and np.all(Bfull[off] == 0.0) and np.all(Bh[off] == 0.0)
         for i in range(3):
             for j in range(3):
-                _close(Bd[i, j], Bh[i, j], bound)
+                _close(Bfull[i, j], Bh[i, j], bound)
+        # the compact consumers against the full array's sums: each B entry within 64 eps Ms|q| (above),
+        # then 3 terms a row (centrifugal, curl) or nf terms (moments) summed in another order
+        Bmax = np.abs(Bh).max(axis=(0, 1))
+        wmax = np.abs(w).max()
+        _close(bd.centrifugal(w, Bd), bh.centrifugal(w, Bh), 3 * wmax * wmax * 3 * (bound + Bmax))
+        _close(bd.rotation_coupling(Bd), bh.rotation_coupling(Bh), 3 * (2 * bound + Bmax))
+        bg = (64 + qp.size) * EPS * 12 * wmax * ((bound + Bmax) @ np.abs(qdp))
+        assert np.all(np.abs(bd.gyroscopic_moment(w, qdp, Bd) - bh.gyroscopic_moment(w, qdp, Bh)) <= bg)
         _close(bd.coriolis(w, qdp), bh.coriolis(w, qdp), 2 * np.abs(w).max() * 3 * (Ms @ np.abs(qdp)))
         # the second moment's Q_ij = q^T S_ij q: (mask_i q) . P_j on the device path; each S_ij q entry within
         # 64 eps Ms|q| (above), and the outer sum of nf terms reordered: (64 + nf) eps |q|^T Ms |q|

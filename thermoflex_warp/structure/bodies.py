@@ -81,12 +81,8 @@ class FlexiblePlate:
     # ------------------------------------------------------------------ invariants at q
     def B(self, q):
         """B_ij(q), shape (3, 3, nf)."""
-        if self.products is not None:                # S_ij q = mask_i P_j(q), three device products
-            pr = self.products
-            out = np.empty_like(self.B0, order="C")
-            np.multiply(pr.masks[:, None, :], pr.directional(q)[None, :, :], out=out)
-            out += self.B0
-            return out
+        if self.products is not None:                # S_ij q = mask_i P_j(q), three device products; the
+            return self.products.B(q, self.rP)       # compact rows (device_products.DirectionalB)
         out = self.B0.copy()
         for i in range(3):                 # S_ij q block by block (no stacked copy of the nine S_ij)
             for j in range(3):
@@ -101,13 +97,11 @@ class FlexiblePlate:
     def second_moment_P(self, q, B=None):
         """int rho rho_P rho_P^T [kg m^2], plate axes."""
         B = self.B(q) if B is None else B
+        if _compact(B):
+            return self.J00 + B.second_moment(q)
         # (9, nf) matrix-vector products (BLAS) rather than einsum over (3, 3, nf): 1e6-dof plates
         P = (self.B0.reshape(9, -1) @ q).reshape(3, 3).T    # P_ij = int rho rho0_i (N q)_j = q . B0_ji
-        if self.products is not None:                        # Q_ij = (mask_i q) . P_j(q): no (3, 3, nf) temporary
-            pr = self.products
-            Q = (pr.masks * q) @ pr.directional(q).T
-        else:
-            Q = ((B - self.B0).reshape(9, -1) @ q).reshape(3, 3)  # Q_ij = q^T S_ij q
+        Q = ((B - self.B0).reshape(9, -1) @ q).reshape(3, 3)  # Q_ij = q^T S_ij q
         return self.J00 + P + P.T + Q
 
     def inertia(self, q, B=None):
@@ -117,6 +111,8 @@ class FlexiblePlate:
 
     def rotation_coupling(self, B):
         """int rho skew(u_bar) N_bar, shape (3, nf), hub axes (the M_wf block)."""
+        if _compact(B):
+            return self.C @ B.curl()
         MP = np.stack([B[2, 1] - B[1, 2], B[0, 2] - B[2, 0], B[1, 0] - B[0, 1]])     # sum_bc eps_abc B_cb
         return self.C @ MP
 
@@ -128,6 +124,8 @@ class FlexiblePlate:
         """int rho N_bar^T w x (w x u_bar), shape (nf,) [N]."""
         wP = self.C.T @ omega
         W = skew_square(wP)
+        if _compact(B):
+            return B.weighted(W)
         return W.ravel() @ B.reshape(9, -1)                # sum_ij W_ij B_ij
 
     def coriolis(self, omega, qd):
@@ -150,7 +148,7 @@ class FlexiblePlate:
     def gyroscopic_moment(self, omega, qd, B):
         """2 int rho u_bar x (w x N_bar q') [N m], hub axes."""
         wP = self.C.T @ omega
-        G = (B.reshape(9, -1) @ qd).reshape(3, 3)     # G_ij = int rho (N q')_i rho_P,j
+        G = B.moments(qd) if _compact(B) else (B.reshape(9, -1) @ qd).reshape(3, 3)  # G_ij = int rho (N q')_i rho_P,j
         return self.C @ (2.0 * (np.trace(G) * wP - G @ wP))
 
     # ------------------------------------------------------------------ full-dof maps
@@ -219,6 +217,11 @@ class FlexiblePlate:
         """Per panel: (a body with the panel's invariants, its q, q', q'') -- this body itself for a
         one-panel body, each panel's own FlexiblePlate for a wing (the root and hinge loads)."""
         return [(self, q, qd, qdd)]
+
+
+def _compact(B) -> bool:
+    """B in the device path's compact rows (device_products.DirectionalB), not a (3, 3, nf) array."""
+    return not isinstance(B, np.ndarray)
 
 
 def _projections_device(fe, Phi):

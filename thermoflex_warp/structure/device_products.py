@@ -46,6 +46,27 @@ class PlateProducts:
         self._Pf = wp.zeros((3, nf), dtype=wp.float64, device=self.device)
         self._kept = []                      # [(x, P)] most recent first
         self._cuda = wp.get_device(self.device).is_cuda
+        #: (3, nf) the free dofs' moments int rho N, int rho x N, int rho y N (bodies.FlexiblePlate)
+        self._mom = np.ascontiguousarray(np.asarray(fe.moments)[:, self.free], dtype=float)
+        self._base = (None, None)            # (rP, base(rP)): B0's nonzero rows, kept for the axes rP
+
+    def base(self, rP) -> np.ndarray:
+        """(3, nf) b0_j = int rho N (rho0_j): B0_ij = mask_i b0_j (the dof's direction i carries all of it),
+        b0_j = rP_j int rho N + [j = 0] int rho x N + [j = 1] int rho y N."""
+        rP = np.asarray(rP, dtype=float)
+        key, b0 = self._base
+        if key is None or not np.array_equal(key, rP):
+            mom = self._mom
+            b0 = mom[0][None, :] * rP[:, None]
+            b0[0] += mom[1]
+            b0[1] += mom[2]
+            self._base = (rP.copy(), b0)
+        return b0
+
+    def B(self, q, rP) -> "DirectionalB":
+        """B_ij(q) = B0_ij + S_ij q = mask_i (b0_j + P_j(q)) in its compact form."""
+        b0 = self.base(rP)
+        return DirectionalB(b0 + self.directional(q), b0, self.masks)
 
     def _upload(self, x):
         self._xf.assign(np.ascontiguousarray(x, dtype=np.float64).reshape(1, -1))
@@ -84,6 +105,46 @@ class PlateProducts:
         wps.bsr_mv(self.K, self._x, self._y, alpha=1.0, beta=0.0)
         self._gather(self._y, 0, self._xf)
         return self._xf.numpy()[0].copy()
+
+
+class DirectionalB:
+    """B_ij(q) = int rho N_i^T rho_P,j (structure/bodies.py) of a plate whose every free dof has one
+    direction d (u: x, v: y, w and its slopes: z): B_ij[k] = [i = d(k)] b_j[k], so the (3, 3, nf) array
+    is two thirds zeros and its three rows b_j (3, nf) hold it all.  Its consumers take the rows:
+
+        sum_ij W_ij B_ij = sum_i mask_i (W b)_i          (the centrifugal force, W = skew(w_P)^2)
+        sum_bc eps_abc B_cb = mask_c b_b - mask_b b_c     (a, b, c cyclic: the rotation coupling)
+        G_ij = sum_k B_ij[k] x_k = (mask_i x) . b_j       (the gyroscopic moment, the second moment)
+
+    the same sums as over the full array less its zero terms.  ``np.asarray`` gives the full array."""
+
+    __slots__ = ("b", "b0", "masks")
+
+    def __init__(self, b, b0, masks):
+        self.b, self.b0, self.masks = b, b0, masks
+
+    def __array__(self, dtype=None, copy=None):
+        out = self.masks[:, None, :] * self.b[None, :, :]
+        return out if dtype is None else out.astype(dtype)
+
+    def weighted(self, W) -> np.ndarray:
+        """sum_ij W_ij B_ij, shape (nf,)."""
+        return np.einsum("ik,ik->k", self.masks, np.asarray(W, dtype=float) @ self.b)
+
+    def curl(self) -> np.ndarray:
+        """(3, nf): row a = sum_bc eps_abc B_cb."""
+        m, b = self.masks, self.b
+        return np.stack([m[2] * b[1] - m[1] * b[2], m[0] * b[2] - m[2] * b[0], m[1] * b[0] - m[0] * b[1]])
+
+    def moments(self, x) -> np.ndarray:
+        """(3, 3): G_ij = sum_k B_ij[k] x_k."""
+        return (self.masks * x) @ self.b.T
+
+    def second_moment(self, q) -> np.ndarray:
+        """P + P^T + Q of the second moment (bodies.FlexiblePlate.second_moment_P): with X = (mask q) b^T,
+        X_ij = q . B_ij = P_ji + Q_ij and P = ((mask q) b0^T)^T."""
+        mq = self.masks * q
+        return (mq @ self.b0.T).T + mq @ self.b.T
 
 
 class DeviceMass:

@@ -207,7 +207,7 @@ def relative_terms(b, Om, Omd, w, q, qd, B):
     F = E @ (S - b.mass * b.root) + 2.0 * np.cross(Om, b.translation_coupling() @ qd)
     M = np.einsum("abc,cd,bd->a", _EPS, E, J_urho) + b.gyroscopic_moment(Om, qd, B)
     E_P = b.C.T @ E @ b.C
-    B_rel = B - np.einsum("ik,j->ijk", b.Sbar, b.rP)
+    B_rel = np.asarray(B) - np.einsum("ik,j->ijk", b.Sbar, b.rP)
     f = np.einsum("ij,ijk->k", E_P, B_rel) + b.coriolis(Om, qd)
     return F, M, f
 
