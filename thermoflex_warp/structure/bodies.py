@@ -112,7 +112,7 @@ class FlexiblePlate:
     def rotation_coupling(self, B):
         """int rho skew(u_bar) N_bar, shape (3, nf), hub axes (the M_wf block)."""
         if _compact(B):
-            return self.C @ B.curl()
+            return B.curl(self.C)
         MP = np.stack([B[2, 1] - B[1, 2], B[0, 2] - B[2, 0], B[1, 0] - B[0, 1]])     # sum_bc eps_abc B_cb
         return self.C @ MP
 
@@ -132,8 +132,7 @@ class FlexiblePlate:
         """2 int rho N_bar^T w x (N_bar q'), shape (nf,) [N]."""
         wt = skew(self.C.T @ omega)
         if self.products is not None:                # sum_i mask_i sum_j 2 wt_ij P_j(q')
-            pr = self.products
-            return np.einsum("ik,ik->k", pr.masks, 2.0 * wt @ pr.directional(qd))
+            return self.products.weighted(qd, 2.0 * wt)
         out = np.zeros(self.nf)
         for i in range(3):
             for j in range(3):
