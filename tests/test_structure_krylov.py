@@ -106,6 +106,27 @@ def test_coupled_run_equals_direct():
     _assert_runs_agree(m, ref, got)
 
 
+@pytest.mark.parametrize("name", ["aluminium-plate", "thermal-flutter"])
+def test_warm_passes_converge_to_the_cold_start_in_fewer_iterations(name, monkeypatch):
+    """A later coupled pass starts the device path's Newton from the previous pass's accelerations
+    (StructuralStepper.warm_passes): the same equations, so both runs stop within the Newton tolerance
+    of each other (_assert_runs_agree's bounds) and the warm one needs fewer structural iterations
+    (a later pass's first correction is only the pass-to-pass change of the thermal load)."""
+    from thermoflex_warp.solvers import structural
+    case = _case(name, (16, 4) if name == "thermal-flutter" else (16, 8))
+    runs = {}
+    for warm in (False, True):
+        monkeypatch.setattr(structural, "WARM_PASSES", warm)
+        m, sol, out = _run(case, "coupled", 6)
+        assert sol.stepper.warm_passes is warm and sol.stepper.start is None
+        runs[warm] = (out, len(sol.stepper.krylov.log))      # the structural solves: one a Newton iteration
+    _assert_runs_agree(m, runs[False][0], runs[True][0])
+    assert runs[True][1] < runs[False][1]
+    # the direct path keeps its cold start
+    monkeypatch.setattr(structural, "WARM_PASSES", True)
+    assert not make_solver(build_model(_case(name, solver="direct", mesh=(8, 4)))).stepper.warm_passes
+
+
 @pytest.mark.parametrize("name,mesh,two,kind", [("aluminium-plate", (8, 4), True, "mechanical-only"),
                                                 ("thermal-flutter", (16, 4), False, "coupled")])
 def test_runs_equal_direct(name, mesh, two, kind):

@@ -80,6 +80,8 @@ class CoupledSolver:
             f_T, Kg_T = model.thermal_loads(self.thermal.midpoint(T_n, T1, self.w_mid))
             stepper.f_ext = lambda t, st_, f=f_T: f
             stepper.kg_thermal = lambda t, st_, K=Kg_T: K
+            if trial is not None and getattr(stepper, "warm_passes", False):
+                stepper.start = stepper.accelerations(trial)
             trial, it_s = stepper.step(s, h, step_index)
             it_total += it_t + it_s
             if self.one_pass():

@@ -31,6 +31,8 @@ from .structural_krylov import select as select_krylov
 #: round-off floor of a position correction, relative to the reach L of the plate points [-]
 #: (positions of size L carry ~1e-16 L each; the test must not ask for less than a few dozen of them)
 ROUNDOFF = 1e-14
+#: later coupled passes of the device path start the Newton from the previous pass (StructuralStepper.warm_passes)
+WARM_PASSES = True
 
 
 @dataclass(frozen=True)
@@ -153,6 +155,21 @@ class StructuralStepper:
         #: [solver] linear_solver = "krylov": the multigrid-Krylov backend (structural_krylov.py), else None;
         #: krylov_reason says why it falls back to the direct solves where krylov was asked for
         self.krylov, self.krylov_reason = select_krylov(structure)
+        #: the accelerations of a state to start the next step's Newton from, instead of the last state's
+        #: (a later coupled pass: the previous pass's converged ones, solvers/coupled.py); used once
+        self.start = None
+
+    @property
+    def warm_passes(self) -> bool:
+        """A later coupled pass starts the Newton from the previous pass's accelerations: with the
+        device solves ("krylov", the full model), where a Newton iteration is a Krylov solve.  The
+        "direct" path keeps the last state's start, so its results (and stored references) stay as
+        they were; both converge to the same solution within the Newton tolerance."""
+        return WARM_PASSES and self.krylov is not None
+
+    def accelerations(self, s):
+        """The Newton's unknowns of a state: (R'', w', q'') or q'' (prescribed attitude)."""
+        return np.concatenate([s.Rdd, s.wd, s.qdd]) if self.nr else s.qdd.copy()
 
     def reset_caches(self):
         """Drop the kept tangent factor (the next step factorises afresh, as a new stepper would)."""
@@ -231,6 +248,12 @@ class StructuralStepper:
         """
         self._lu_mass = None          # the initial states are done: free M_ff's factor before the tangent's
         self.plan_drives(s, h)
+        try:
+            return self._attempts(s, h, step_index)
+        finally:
+            self.start = None         # a start is for the one step it was set for
+
+    def _attempts(self, s, h, step_index):
         for attempt in range(2):
             stale = self._lu is not None and same_step(self._lu_h, h) and attempt == 0
             try:
@@ -254,8 +277,9 @@ class StructuralStepper:
         sc = self.scheme
         am, af, b = sc.alpha_m, sc.alpha_f, sc.beta
         nr = self.nr
-        a_n = np.concatenate([s.Rdd, s.wd, s.qdd]) if nr else s.qdd.copy()
-        a1 = a_n.copy()
+        a_n = self.accelerations(s)
+        start = self.start
+        a1 = start.copy() if start is not None and start.shape == a_n.shape else a_n.copy()
         t_f = s.t + (1.0 - af) * h
         length = self.reach
         change = np.inf
