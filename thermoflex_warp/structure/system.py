@@ -242,8 +242,8 @@ class Structure:
         Bs = [b.B(qp) for b, qp in zip(self.bodies, self.split(q))]
         S = sum(b.first_moment(qp) for b, qp in zip(self.bodies, self.split(q)))
         I = self.hub_inertia + sum(b.inertia(qp, B) for b, qp, B in zip(self.bodies, self.split(q), Bs))
-        Mwf = np.hstack([b.rotation_coupling(B) for b, B in zip(self.bodies, Bs)])
-        Sb = np.hstack([b.translation_coupling() for b in self.bodies])
+        Mwf = _hstack([b.rotation_coupling(B) for b, B in zip(self.bodies, Bs)])
+        Sb = _hstack([b.translation_coupling() for b in self.bodies])
         return Bs, S, I, Mwf, Sb
 
     def rigid_block(self, A, S, I, Mwf, Sb):
@@ -319,11 +319,9 @@ class Structure:
         if self.on_device:          # D = a_R M + b_R K (device_products.py)
             d = self.case.damping
             aR, bR = float(d.rayleigh_mass), float(d.rayleigh_stiffness)
-            f = -self._products(lambda p, x: p.stiffness(x), q)
+            f = -self._products(lambda p, x: p.stiffness(x), q + bR * qd if bR else q)   # K (q + b_R q')
             if aR:
                 f -= aR * self._products(lambda p, x: p.mass(x), qd)
-            if bR:
-                f -= bR * self._products(lambda p, x: p.stiffness(x), qd)
         else:
             f = -(self.D_ff @ qd) - (self.K_ff @ q)
         if self.modal is not None:
@@ -519,3 +517,8 @@ def _block_diag(blocks):
     if len(blocks) == 1:
         return sp.csr_matrix(blocks[0])
     return sp.block_diag(blocks, format="csr")
+
+
+def _hstack(blocks):
+    """The bodies' (3, nf_k) blocks side by side; one body: its own array (no 24 MB copy at 1e6 dofs)."""
+    return blocks[0] if len(blocks) == 1 else np.hstack(blocks)
