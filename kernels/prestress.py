@@ -80,20 +80,28 @@ def gather_nodes_kernel(src: wp.array2d(dtype=wp.float64), adj: wp.array2d(dtype
 
 
 @wp.kernel
-def membrane_rhs_kernel(gu: wp.array2d(dtype=wp.float64), gv: wp.array2d(dtype=wp.float64), p: int,
-                        keep_u: wp.array(dtype=wp.float64), keep_v: wp.array(dtype=wp.float64),
-                        b: wp.array(dtype=vec6d)):
-    """The nodal right-hand side of pair p: (0, 0, 0, 0, g_u, g_v), zero at the held membrane dofs."""
-    node = wp.tid()
+def membrane_rhs_block_kernel(gu: wp.array2d(dtype=wp.float64), gv: wp.array2d(dtype=wp.float64), p0: int,
+                              keep_u: wp.array(dtype=wp.float64), keep_v: wp.array(dtype=wp.float64),
+                              B: wp.array2d(dtype=vec6d)):
+    """Column j of B: the nodal right-hand side of pair p0 + j, (0, 0, 0, 0, g_u, g_v), zero at the held
+    membrane dofs, and zero past the last pair."""
+    node, j = wp.tid()
     zero = wp.float64(0.0)
-    b[node] = vec6d(zero, zero, zero, zero, gu[p, node] * keep_u[node], gv[p, node] * keep_v[node])
+    p = p0 + j
+    if p < gu.shape[0]:
+        B[node, j] = vec6d(zero, zero, zero, zero, gu[p, node] * keep_u[node], gv[p, node] * keep_v[node])
+    else:
+        B[node, j] = vec6d()
 
 
 @wp.kernel
-def store_membrane_kernel(x: wp.array(dtype=vec6d), p: int, Z: wp.array3d(dtype=wp.float64)):
-    node = wp.tid()
-    Z[p, node, 0] = x[node][4]
-    Z[p, node, 1] = x[node][5]
+def store_membrane_block_kernel(X: wp.array2d(dtype=vec6d), p0: int, Z: wp.array3d(dtype=wp.float64)):
+    """Z[p0 + j] = the membrane part (u, v) of column j of X, for the pairs p0 + j that exist."""
+    node, j = wp.tid()
+    p = p0 + j
+    if p < Z.shape[0]:
+        Z[p, node, 0] = X[node, j][4]
+        Z[p, node, 1] = X[node, j][5]
 
 
 @wp.kernel

@@ -20,8 +20,13 @@ tolerance raises, and prestress.py then builds H on the host.
 import numpy as np
 import warp as wp
 
+from ..fe import multigrid_block as mb
 from ..kernels import plate as kp
 from ..kernels import prestress as kps
+
+#: membrane right-hand sides solved together (one block V-cycle; ~12 (n_nodes, BLOCK) vec6d work blocks:
+#: 3 GB at 580x290)
+BLOCK = 32
 
 
 def node_rows(mesh) -> np.ndarray:
@@ -72,20 +77,25 @@ def build_H(stiffening, mp, fields, cN, rtol, maxiter=1000):
         del gu_e, gv_e
         keep_u = wp.array((~fixed[:, 4]).astype(float), **d)
         keep_v = wp.array((~fixed[:, 5]).astype(float), **d)
-        Amg, M = stiffening.multigrid.levels[0].A, stiffening.multigrid
-        b, x = wp.zeros(nn, dtype=kps.vec6d), wp.zeros(nn, dtype=kps.vec6d)
+        # the membrane solves BLOCK pairs at a time (fe/multigrid_block.py: one V-cycle for all of them)
+        k = int(min(BLOCK, npair))
+        cyc = mb.BlockCycle(stiffening.multigrid, k)
+        B, X = wp.zeros((nn, k), dtype=kps.vec6d), wp.zeros((nn, k), dtype=kps.vec6d)
         Z = wp.empty((npair, nn, 2), **d)
         iterations = np.zeros(npair, dtype=int)
-        for p in range(npair):
-            wp.launch(kps.membrane_rhs_kernel, dim=nn, inputs=[gu, gv, p, keep_u, keep_v, b])
-            x.zero_()
-            its, res = mg.pcg(Amg, b, x, M, rtol, maxiter)
-            if not res <= rtol:
-                raise RuntimeError(f"membrane MG-PCG of mode pair {p} stopped at a relative residual {res:.1e} "
-                                   f"after {its} iterations")
-            iterations[p] = its
-            wp.launch(kps.store_membrane_kernel, dim=nn, inputs=[x, p, Z])
-        del gu, gv
+        for p0 in range(0, npair, k):
+            wp.launch(kps.membrane_rhs_block_kernel, dim=(nn, k), inputs=[gu, gv, p0, keep_u, keep_v, B])
+            X.zero_()
+            its, res = mb.block_pcg(cyc, B, X, rtol, maxiter)
+            m = min(k, npair - p0)
+            bad = np.flatnonzero(~(res[:m] <= rtol))
+            if bad.size:
+                p = p0 + int(bad[0])
+                raise RuntimeError(f"membrane MG-PCG of mode pair {p} stopped at a relative residual "
+                                   f"{res[bad[0]]:.1e} after {its[bad[0]]} iterations")
+            iterations[p0:p0 + m] = its[:m]
+            wp.launch(kps.store_membrane_block_kernel, dim=(nn, k), inputs=[X, p0, Z])
+        del gu, gv, B, X, cyc
         shp = wp.array(_corner_table(fe, fe.quadrature[0]), **d)
         cNd = wp.array(np.ascontiguousarray(np.asarray(cN, dtype=float)[fields]), **d)
         he = wp.empty((len(fields), 4 * ne, npair), **d)
