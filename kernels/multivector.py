@@ -120,3 +120,36 @@ def cg_alpha(rz, pq, active, alpha):
 
 def cg_beta(rz_new, rz, active, beta):
     wp.launch(cg_beta_kernel, dim=rz.shape[0], inputs=[rz_new, rz, active, beta], device=rz.device)
+
+
+@wp.kernel
+def scatter_block_kernel(X: wp.array2d(dtype=wp.float64), idx: wp.array(dtype=wp.int32), k: int,
+                         out: wp.array(dtype=wp.float64)):
+    """Column j of the (n, k) vec6d block ``out`` (as its flat float64 view) at full dof idx[r] = X[j, r]."""
+    j, r = wp.tid()
+    d = idx[r]
+    out[((d / 6) * k + j) * 6 + d % 6] = X[j, r]
+
+
+@wp.kernel
+def gather_block_kernel(y: wp.array(dtype=wp.float64), idx: wp.array(dtype=wp.int32), k: int,
+                        out: wp.array2d(dtype=wp.float64)):
+    """out[j, r] = column j of the (n, k) vec6d block ``y`` (its flat float64 view) at full dof idx[r]."""
+    j, r = wp.tid()
+    d = idx[r]
+    out[j, r] = y[((d / 6) * k + j) * 6 + d % 6]
+
+
+def flat(X):
+    """The (n, k) vec6d block X as its flat float64 entries (a view)."""
+    return X.view(wp.float64).reshape((6 * X.shape[0] * X.shape[1],))
+
+
+def scatter_block(X, idx, out):
+    """out (n, k) vec6d = 0 except the rows of X (k, len(idx)) at the full dofs idx."""
+    out.zero_()
+    wp.launch(scatter_block_kernel, dim=X.shape, inputs=[X, idx, out.shape[1], flat(out)], device=out.device)
+
+
+def gather_block(y, idx, out):
+    wp.launch(gather_block_kernel, dim=out.shape, inputs=[flat(y), idx, y.shape[1], out], device=out.device)

@@ -106,3 +106,35 @@ def test_block_pcg_solves_every_column(coarse):
     # a repeated column: the same CG (the host factor's many-column solve may round each column its own way)
     assert its[4] == its[0] and np.abs(_col(X, 4) - _col(X, 0)).max() <= 1e-12 * np.abs(_col(X, 0)).max()
     assert its.max() > 3
+
+
+def test_eigensolver_block_operators_equal_the_column_products(device):
+    """fe/eigen.PlateEigen applies K, M and the cycle to a device block of c columns as one nodal block
+    (scatter, block product or block cycle, gather): column by column the one-vector bsr_mv (64 eps
+    |A||x|) and Multigrid.apply (1e-11 of the column, as above), on the free dofs of the bending kinds."""
+    import warp.sparse as wps
+    from thermoflex_warp.fe import eigen
+    from thermoflex_warp.fe.blocks import DeviceBlocks
+    fe = fe_of(16, 8, device)
+    op = eigen.PlateEigen(fe, device=device)
+    idx = np.flatnonzero(~op.fixed & np.isin(np.arange(fe.n) % 6, [0, 1, 2, 3]))
+    c = 3
+    rng = np.random.default_rng(8)
+    Xh = rng.standard_normal((c, idx.size))
+    K, M, T = op.operators(idx, ("K", "M", "T"), blocks=DeviceBlocks(device))
+    X = wp.array(Xh, dtype=wp.float64, device=device)
+    got = {name: f(X).numpy() for name, f in (("K", K), ("M", M), ("T", T))}
+    for j in range(c):
+        full = np.zeros(fe.n)
+        full[idx] = Xh[j]
+        x = wp.array(full.reshape(-1, 6), dtype=mg.vec6d, device=device)
+        for name, A in (("K", op.K), ("M", op.M)):
+            y = wp.zeros_like(x)
+            wps.bsr_mv(A, x, y, alpha=1.0, beta=0.0)
+            bound = 64 * EPS * (abs(mg.to_scipy(A)) @ np.abs(full))[idx]
+            assert np.all(np.abs(got[name][j] - y.numpy().ravel()[idx]) <= bound)
+        z = wp.zeros_like(x)
+        op.mg.apply(x, z)
+        ref = z.numpy().ravel()[idx]
+        assert np.abs(got["T"][j] - ref).max() <= 1e-11 * np.abs(ref).max()
+    assert op.counts["T"] == c

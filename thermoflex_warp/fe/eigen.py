@@ -35,10 +35,12 @@ import warp as wp
 import warp.sparse as wps
 
 from . import multigrid as mg
+from . import multigrid_block as mb
 from .blocks import HostBlocks, blocks_for, on_device
 from .device_matrices import flat_view
 from ..kernels import blocks as kb
 from ..kernels import multigrid as km
+from ..kernels import multivector as kv
 
 #: the relative residual each wanted pair is taken to (eigenvalues to ~TOL^2)
 TOL = 1e-9
@@ -96,6 +98,7 @@ class PlateEigen:
             self._y = wp.zeros(self.nn, dtype=mg.vec6d, device=device)
         #: operator applications (columns) of K, M, the cycle and |K| since construction
         self.counts = {"K": 0, "M": 0, "T": 0, "A": 0}
+        self._cycles = {}                   # block V-cycles by column count (their work blocks)
 
     @functools.cached_property
     def Kh(self):
@@ -124,20 +127,27 @@ class PlateEigen:
         return self._apply_blocks(kind, Xd, idx).numpy().T
 
     def _apply_blocks(self, kind, X, idx):
-        """:meth:`_apply` for a device block X (c, len(idx)) (fe/blocks.DeviceBlocks): no host copy."""
+        """:meth:`_apply` for a device block X (c, len(idx)) (fe/blocks.DeviceBlocks): no host copy.  The c
+        columns go through the operator together, as one (n_nodes, c) nodal block: one block product,
+        or one block V-cycle (fe/multigrid_block.py), not c products or cycles."""
+        c = X.shape[0]
         with wp.ScopedDevice(self.device):
             Y = wp.empty_like(X)
-            xf, yf = flat_view(self._x), flat_view(self._y)
-            A = self.Kabs if kind == "A" else (self.M if kind == "M" else self.K)     # (unused for "T")
-            self._x.zero_()
-            for j in range(X.shape[0]):
-                wp.launch(kb.scatter_row_kernel, dim=X.shape[1], inputs=[X, j, idx, xf], device=self.device)
-                if kind == "T":
-                    self.mg.apply(self._x, self._y)
-                else:
-                    wps.bsr_mv(A, self._x, self._y, alpha=1.0, beta=0.0)
-                wp.launch(kb.gather_row_kernel, dim=X.shape[1], inputs=[yf, idx, j, Y], device=self.device)
-        self.counts[kind] += X.shape[0]
+            if c == 0:
+                return Y
+            Xn = wp.empty((self.nn, c), dtype=mg.vec6d, device=self.device)
+            Yn = wp.empty((self.nn, c), dtype=mg.vec6d, device=self.device)
+            kv.scatter_block(X, idx, Xn)
+            if kind == "T":
+                cyc = self._cycles.get(c)
+                if cyc is None:
+                    cyc = self._cycles[c] = mb.BlockCycle(self.mg, c)
+                cyc.apply(Xn, Yn)
+            else:
+                A = self.Kabs if kind == "A" else (self.M if kind == "M" else self.K)
+                kv.bsr_mm(A, Xn, Yn, alpha=1.0, beta=0.0)
+            kv.gather_block(Yn, idx, Y)
+        self.counts[kind] += c
         return Y
 
     def operators(self, idx, kinds=("K", "M", "T"), blocks=None):
