@@ -83,8 +83,8 @@ def moments_partial_kernel(d: wp.array(dtype=wp.int32), x: wp.array2d(dtype=wp.f
 @wp.kernel
 def chunks_sum_kernel(partial: wp.array(dtype=wp.mat33d), out: wp.array(dtype=wp.mat33d)):
     """out[0] = sum over c of partial[c], in the order of c."""
-    s = partial[0]
-    for c in range(1, partial.shape[0]):
+    s = wp.mat33d()
+    for c in range(partial.shape[0]):           # none for a plate without free dofs
         s = s + partial[c]
     out[0] = s
 

@@ -62,9 +62,10 @@ def test_bsr_mm_equals_bsr_mv(device):
         assert np.all(np.abs(_col(Y0, j) - (ref - 0.5)) <= bound + EPS)
 
 
-def test_block_cycle_equals_the_cycle_column_by_column(device):
+@pytest.mark.parametrize("smoother, cycle", [("chebyshev", "V"), ("jacobi", "V"), ("chebyshev", "W")])
+def test_block_cycle_equals_the_cycle_column_by_column(device, smoother, cycle):
     fe = fe_of(32, 16, device)
-    M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, device, coarsest_nodes=20)
+    M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, device, coarsest_nodes=20, smoother=smoother, cycle=cycle)
     assert len(M.levels) >= 3
     F = _columns(fe, 4)
     cyc = mb.BlockCycle(M, 4)
@@ -78,18 +79,18 @@ def test_block_cycle_equals_the_cycle_column_by_column(device):
 
 
 @pytest.mark.parametrize("coarse", ["dense", "host"])
-def test_block_pcg_solves_every_column(coarse):
-    fe = fe_of(32, 16) if coarse == "dense" else fe_of(64, 32)     # a coarsest grid of 153 / 561 nodes
-    M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, "cpu", coarsest_nodes=20 if coarse == "dense" else 600)
+def test_block_pcg_solves_every_column(coarse, device):
+    fe = fe_of(32, 16, device) if coarse == "dense" else fe_of(64, 32, device)   # a coarsest grid of 153 / 561 nodes
+    M = mg.Multigrid(fe.K, fe.mesh, fe.root_inplane, device, coarsest_nodes=20 if coarse == "dense" else 600)
     assert M._coarse_dense == (coarse == "dense")
     k = 5
     F = _columns(fe, k)
     F[:, :, 2] = 0.0                                  # a zero right-hand side
     F[:, :, 4] = F[:, :, 0]                           # a repeated one
-    B = _block(F, "cpu")
+    B = _block(F, device)
     S = np.zeros_like(F)
     S[:, :, 2] = 1.0
-    X = _block(S, "cpu")                              # zero starts, but one that the zero column must drop
+    X = _block(S, device)                              # zero starts, but one that the zero column must drop
     rtol = 1e-9
     its, res = mb.block_pcg(mb.BlockCycle(M, k), B, X, rtol)
     A = M.levels[0].host
@@ -99,7 +100,7 @@ def test_block_pcg_solves_every_column(coarse):
             assert its[j] == 0 and np.all(x == 0.0)
             continue
         assert res[j] <= rtol and np.linalg.norm(f - A @ x) <= 2 * rtol * np.linalg.norm(f)
-        b = wp.array(F[:, :, j].copy(), dtype=mg.vec6d, device="cpu")
+        b = wp.array(F[:, :, j].copy(), dtype=mg.vec6d, device=device)
         x1 = wp.zeros_like(b)
         its1, _ = mg.pcg(M.levels[0].A, b, x1, M, rtol)
         assert abs(its[j] - its1) <= 1

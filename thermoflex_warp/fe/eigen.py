@@ -98,7 +98,7 @@ class PlateEigen:
             self._y = wp.zeros(self.nn, dtype=mg.vec6d, device=device)
         #: operator applications (columns) of K, M, the cycle and |K| since construction
         self.counts = {"K": 0, "M": 0, "T": 0, "A": 0}
-        self._cycles = {}                   # block V-cycles by column count (their work blocks)
+        self._cycle = None                  # the block V-cycle of the last column count (its work blocks)
 
     @functools.cached_property
     def Kh(self):
@@ -138,11 +138,11 @@ class PlateEigen:
             Xn = wp.empty((self.nn, c), dtype=mg.vec6d, device=self.device)
             Yn = wp.empty((self.nn, c), dtype=mg.vec6d, device=self.device)
             kv.scatter_block(X, idx, Xn)
-            if kind == "T":
-                cyc = self._cycles.get(c)
-                if cyc is None:
-                    cyc = self._cycles[c] = mb.BlockCycle(self.mg, c)
-                cyc.apply(Xn, Yn)
+            if kind == "T":             # one kept block cycle, made anew when the column count changes
+                if self._cycle is None or self._cycle.k != c:      # (LOBPCG's active count shrinks)
+                    self._cycle = None
+                    self._cycle = mb.BlockCycle(self.mg, c)
+                self._cycle.apply(Xn, Yn)
             else:
                 A = self.Kabs if kind == "A" else (self.M if kind == "M" else self.K)
                 kv.bsr_mm(A, Xn, Yn, alpha=1.0, beta=0.0)

@@ -32,7 +32,8 @@ class BlockCycle:
         self.mg, self.k = mg, int(k)
         dev = mg.device
         z = lambda n: wp.zeros((n, self.k), dtype=vec6d, device=dev)
-        self.work = [dict(b=z(L.n), x=z(L.n), r=z(L.n), d=z(L.n)) for L in mg.levels]
+        # the finest level's x is the caller's result block
+        self.work = [dict(b=z(L.n), x=z(L.n) if i else None, r=z(L.n), d=z(L.n)) for i, L in enumerate(mg.levels)]
 
     def residual(self, L, B, X, R):
         wp.copy(R, B)
@@ -87,6 +88,9 @@ class BlockCycle:
 
     def apply(self, R, Z):
         """Z = M^-1 R, every column."""
+        if R.shape != (self.mg.levels[0].n, self.k) or Z.shape != R.shape:
+            raise ValueError(f"blocks {R.shape} and {Z.shape} for a cycle of {self.k} columns on "
+                             f"{self.mg.levels[0].n} nodes")
         b = self.work[0]["b"]
         wp.copy(b, R)
         self.cycle(0, b, Z)
@@ -98,6 +102,8 @@ def block_pcg(cyc: BlockCycle, B, X, rtol=1e-8, maxiter=1000):
     as :func:`~thermoflex_warp.fe.multigrid.pcg`.  Returns (iterations (k,), relative residuals (k,))."""
     A = cyc.mg.levels[0].A
     dev, k, n = B.device, B.shape[1], B.shape[0]
+    if k != cyc.k or X.shape != B.shape:
+        raise ValueError(f"blocks {B.shape} and {X.shape} for a cycle of {cyc.k} columns")
     R, Z, P, Q = (wp.zeros((n, k), dtype=vec6d, device=dev) for _ in range(4))
     parts = wp.zeros(((n + kv.CHUNK - 1) // kv.CHUNK, k), dtype=wp.float64, device=dev)
     s = lambda: wp.zeros(k, dtype=wp.float64, device=dev)

@@ -78,7 +78,7 @@ def build_H(stiffening, mp, fields, cN, rtol, maxiter=1000):
         keep_u = wp.array((~fixed[:, 4]).astype(float), **d)
         keep_v = wp.array((~fixed[:, 5]).astype(float), **d)
         # the membrane solves BLOCK pairs at a time (fe/multigrid_block.py: one V-cycle for all of them)
-        k = int(min(BLOCK, npair))
+        k = int(max(1, min(BLOCK, npair)))
         cyc = mb.BlockCycle(stiffening.multigrid, k)
         B, X = wp.zeros((nn, k), dtype=kps.vec6d), wp.zeros((nn, k), dtype=kps.vec6d)
         Z = wp.empty((npair, nn, 2), **d)
