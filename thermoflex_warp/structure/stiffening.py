@@ -120,18 +120,30 @@ class PlateStiffening:
         return COLUMNS_ON_DEVICE == "always" or wp.get_device(self.body.fe.device).is_cuda
 
     def solve_membrane_columns(self, G):
-        """K_mm Z = G for a host block G (n_mem, c): column by column by :meth:`solve_membrane` where
-        :meth:`columns_on_device` (no SuperLU factor of K_mm, 12 s, and its multi-column solve, 22 s at
-        580x290 on an H200 host), else SuperLU's multi-right-hand-side solve."""
+        """K_mm Z = G for a host block G (n_mem, c): all columns by one block MG-PCG (fe/multigrid_block.py)
+        where :meth:`columns_on_device` (no SuperLU factor of K_mm, 12 s, and its multi-column solve, 22 s
+        at 580x290 on an H200 host), else SuperLU's multi-right-hand-side solve."""
         if not self.columns_on_device():
             return self.lu.solve(G)
-        Z = np.empty_like(G)
-        for j in range(G.shape[1]):
-            Z[:, j] = self.solve_membrane(np.ascontiguousarray(G[:, j]))
-            if self.multigrid is None:                  # MG-PCG failed (warned): SuperLU for the rest
-                Z[:, j + 1:] = self.lu.solve(G[:, j + 1:])
-                break
-        return Z
+        from ..fe import multigrid_block as mb
+        from ..kernels import multivector as kv
+        G = np.asarray(G, dtype=float)
+        fe = self.body.fe
+        dofs = fe.free[self.mem]
+        n, c = fe.mesh.n_nodes, G.shape[1]
+        full = np.zeros((fe.n, c))
+        full[dofs] = G
+        with wp.ScopedDevice(fe.device):             # all columns through one block MG-PCG
+            B = wp.array(np.ascontiguousarray(full.reshape(n, 6, c).transpose(0, 2, 1)), dtype=kv.vec6d)
+            X = wp.zeros_like(B)
+            its, res = mb.block_pcg(mb.BlockCycle(self.multigrid, c), B, X, MEMBRANE_RTOL, 1000)
+        if np.all(res <= MEMBRANE_RTOL):
+            self.membrane_iterations = int(its.max())
+            return X.numpy().transpose(0, 2, 1).reshape(fe.n, c)[dofs]
+        import warnings
+        warnings.warn(f"membrane block MG-PCG stopped at a relative residual {res.max():.1e}: SuperLU from here on")
+        self.multigrid = None
+        return self.lu.solve(G)
 
     @property
     def unit(self):
