@@ -107,3 +107,23 @@ def test_the_device_path_follows_the_krylov_backend():
     st = build_model(base.override({"plate.0.mesh": [8, 4], "solver.linear_solver": "krylov"}),
                      kind="mechanical-only").structure
     assert sk.ineligible(st) is None and st.on_device and st.kg_resultants
+
+
+def test_free_map_scatters_and_gathers_exactly(device):
+    """fe/device_matrices.FreeMap: a free-dof vector into a nodal vector (zero at the held dofs) and a
+    nodal vector's free entries back, exactly (copies, no arithmetic), reusing its output vector."""
+    import warp as wp
+    from thermoflex_warp.fe.device_matrices import FreeMap
+    from thermoflex_warp.kernels.multigrid import vec6d
+    host, _ = _structures(False)
+    fe = host.bodies[0].fe
+    m = FreeMap(fe.free, fe.mesh.n_nodes, device)
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal(fe.free.size)
+    full = np.zeros(fe.n)
+    full[fe.free] = x
+    out = wp.array(np.full((fe.mesh.n_nodes, 6), 7.0), dtype=vec6d, device=device)   # stale values: zeroed
+    assert np.array_equal(m.to_nodal(x, out).numpy().ravel(), full)
+    assert np.array_equal(m.to_nodal(x).numpy().ravel(), full)
+    y = rng.standard_normal((fe.mesh.n_nodes, 6))
+    assert np.array_equal(m.from_nodal(wp.array(y, dtype=vec6d, device=device)), y.ravel()[fe.free])

@@ -24,6 +24,7 @@ import warp as wp
 import warp.sparse as wps
 
 from .mesh import DOF_DIRECTION
+from ..kernels import blocks as kb
 from ..kernels import multigrid as km
 from ..rotations import skew, skew_square
 
@@ -38,25 +39,37 @@ ODD = "coarsen"
 SAME = (DOF_DIRECTION[:, None] == DOF_DIRECTION[None, :]).astype(float)
 
 
-def nodal_vector(x, free, n, out=None, device=None) -> wp.array:
-    """The vector x of the positions ``free`` as a device vec6d nodal vector of n dofs (zero
-    elsewhere): written into ``out`` if given, else a new array on ``device``."""
-    full = np.zeros(n)
-    full[free] = x
-    if out is None:
-        return wp.array(full.reshape(-1, 6), dtype=km.vec6d, device=device)
-    out.assign(full.reshape(-1, 6))
-    return out
-
-
 def flat_view(v: wp.array) -> wp.array:
     """The vec6d nodal vector v as a float64 array of its 6 n dofs (a view, no copy)."""
     return v.view(wp.float64).reshape((6 * v.shape[0],))
 
 
-def free_part(y, free) -> np.ndarray:
-    """The free-dof entries (host) of the device vec6d nodal vector y."""
-    return y.numpy().ravel()[free]
+class FreeMap:
+    """A plate's free-dof <-> nodal maps on its device: a host free-dof vector crosses as its nf entries
+    and a kernel scatters it into a vec6d nodal vector (zero elsewhere); a kernel gathers a nodal
+    vector's free entries, which cross back.  No host full-length vector nor fancy indexing (which
+    took ~10 ms a round trip at 1e6 dofs on the host)."""
+
+    def __init__(self, free, n_nodes, device):
+        free = np.asarray(free)
+        self.n_nodes, self.device, self.nf = int(n_nodes), device, free.size
+        self.free_d = wp.array(free.astype(np.int32), dtype=wp.int32, device=device)
+        self._row = wp.zeros((1, free.size), dtype=wp.float64, device=device)
+
+    def to_nodal(self, x, out=None) -> wp.array:
+        """The free-dof vector x (host) as a device nodal vector: into ``out`` if given, else a new one."""
+        out = wp.zeros(self.n_nodes, dtype=km.vec6d, device=self.device) if out is None else out
+        self._row.assign(np.ascontiguousarray(x, dtype=np.float64).reshape(1, -1))
+        out.zero_()
+        wp.launch(kb.scatter_row_kernel, dim=self.nf, inputs=[self._row, 0, self.free_d, flat_view(out)],
+                  device=self.device)
+        return out
+
+    def from_nodal(self, y) -> np.ndarray:
+        """The free-dof entries (host) of the device nodal vector y."""
+        wp.launch(kb.gather_row_kernel, dim=self.nf, inputs=[flat_view(y), self.free_d, 0, self._row],
+                  device=self.device)
+        return self._row.numpy()[0].copy()
 
 
 def plate_ineligible(fe) -> str | None:

@@ -28,6 +28,7 @@ not describe.  The solves stop at a relative residual ``rtol = min(1e-10, 1e-2 t
 Newton's), so the Newton converges to the same tolerance as with SuperLU.
 """
 import copy
+import functools
 import time
 import weakref
 
@@ -104,11 +105,15 @@ class PlateBlock:
         vals = np.concatenate([C.data, np.ones(self.fixed.size)])
         return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
 
+    @functools.cached_property
+    def _map(self):
+        return ko.FreeMap(self.free, self.n_nodes, self.device)
+
     def to_device(self, b):
-        return ko.nodal_vector(b, self.free, 6 * self.n_nodes, device=self.device)
+        return self._map.to_nodal(b)
 
     def from_device(self, x):
-        return ko.free_part(x, self.free)
+        return self._map.from_nodal(x)
 
 
 class KrylovStructure:

@@ -25,7 +25,7 @@ import scipy.sparse as sp
 import warp as wp
 import warp.sparse as wps
 
-from ..fe.device_matrices import free_part, nodal_vector
+from ..fe.device_matrices import FreeMap
 from ..kernels import multigrid as km
 from ..kernels import plate as kp
 
@@ -45,6 +45,7 @@ class PlateKg:
         self._owner = None                  # weak reference to the ResultantKg whose Kg is in _bsr
         self._x = wp.zeros(fe.mesh.n_nodes, dtype=km.vec6d, device=self.device)
         self._y = wp.zeros_like(self._x)
+        self._map = FreeMap(self.free, fe.mesh.n_nodes, self.device)
 
     def zeros(self) -> wp.array:
         return wp.zeros((self.ne, 1, 3), dtype=wp.float64, device=self.device)
@@ -75,9 +76,9 @@ class PlateKg:
 
     def matvec(self, owner, N, q) -> np.ndarray:
         """Kg(N) q for the plate's free-dof vector q (host), on the device."""
-        nodal_vector(q, self.free, self.n, self._x)
+        self._map.to_nodal(q, self._x)
         wps.bsr_mv(self.bsr(owner, N), self._x, self._y, alpha=1.0, beta=0.0)
-        return free_part(self._y, self.free)
+        return self._map.from_nodal(self._y)
 
     def host(self, N) -> sp.csr_matrix:
         """The free-dof Kg(N) on the host (PlateFE.geometric_stiffness's)."""

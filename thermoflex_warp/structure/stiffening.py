@@ -98,15 +98,16 @@ class PlateStiffening:
         if self.multigrid is not None:
             from ..fe import multigrid as mg
             fe = self.body.fe
-            from ..fe.device_matrices import free_part, nodal_vector
-            dofs = fe.free[self.mem]
+            from ..fe.device_matrices import FreeMap
+            if getattr(self, "_mem_map", None) is None:
+                self._mem_map = FreeMap(fe.free[self.mem], fe.mesh.n_nodes, fe.device)
             with wp.ScopedDevice(fe.device):
-                b = nodal_vector(Fm, dofs, fe.n, device=fe.device)
+                b = self._mem_map.to_nodal(Fm)
                 x = wp.zeros_like(b)
                 its, res = mg.pcg(self.multigrid.levels[0].A, b, x, self.multigrid, MEMBRANE_RTOL, 1000)
             if res <= MEMBRANE_RTOL:
                 self.membrane_iterations = its
-                return free_part(x, dofs)
+                return self._mem_map.from_nodal(x)
             import warnings
             warnings.warn(f"membrane MG-PCG stopped at a relative residual {res:.1e} after {its} iterations: "
                           "SuperLU from here on")
