@@ -26,6 +26,9 @@ def test_bench_quick_json(capsys):
         assert r["thermal_step_direct_s"] > 0 and r["thermal_step_krylov_s"] > 0
         assert r["flux_batch_s"] > 0 and r["flux_batch_gbps"] > 0
         assert r["setup_s"] > 0 and r["setup_s_reduced"] > 0 and r["modes"] == 20
+        # the reduced setup's split: its clamped modes, the projections and the prestress operator within it
+        split = [r[f"setup_{k}_s_reduced"] for k in ("modes", "projections", "prestress")]
+        assert min(split) > 0 and sum(split) < r["setup_s_reduced"] and "setup_modes_s" not in r
         assert 0 < r["assemble_device_s"]                      # the device BSR assembly, timed beside
 
 

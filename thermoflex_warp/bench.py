@@ -141,9 +141,12 @@ def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
     label = f"{nx}x{ny} {kind}"
     t0 = time.perf_counter()
     prof = _profiler(profile)
+    timing.enable(device)             # the setup's own timers (setup_modes, setup_prestress, setup_projections)
     sim = Simulation(case, device=device)
     sim.state                         # the initial state (equilibrium, accelerations) is part of the setup
     setup = time.perf_counter() - t0
+    setup_split = {f"{k}_s": v for k, v in timing.TIMERS.items() if k.startswith("setup_")}
+    timing.disable()
     _stage(f"{label}: setup {setup:.1f} s")
     _write_profile(prof, profile, f"setup-{nx}x{ny}-{kind}")
     prof = _profiler(profile)
@@ -160,6 +163,7 @@ def _step_timing(nx, ny, device, modes, steps, linear_solver, profile=None):
     timing.disable()
     _write_profile(prof, profile, f"step-{nx}x{ny}-{kind}")
     out["setup_s"] = setup
+    out.update(setup_split)
     if profile is not None:
         out["profiled"] = True        # setup_s and step_s then include cProfile's overhead
     out["passes"] = sim.solver.passes
@@ -406,7 +410,8 @@ def print_table(rows, stream=None):
             ("assemble_device_s", "{:>10.4f}"),
             ("assemble_skfem_s", "{:>10.4f}"), ("flux_s", "{:>9.2e}"), ("flux_gbps", "{:>7.1f}"),
             ("step_s", "{:>8.4f}"), ("solve_s", "{:>8.4f}"), ("step_s_reduced", "{:>8.4f}"),
-            ("thermal_step_direct_s", "{:>8.4f}"), ("thermal_step_krylov_s", "{:>8.4f}"), ("mg_levels", "{:>3d}"),
+            ("setup_s_reduced", "{:>8.2f}"), ("setup_modes_s_reduced", "{:>8.2f}"),
+            ("setup_prestress_s_reduced", "{:>8.2f}"), ("thermal_step_direct_s", "{:>8.4f}"), ("thermal_step_krylov_s", "{:>8.4f}"), ("mg_levels", "{:>3d}"),
             ("mg_iterations", "{:>6.1f}"), ("mg_solve_s", "{:>8.4f}"), ("modes_direct_s", "{:>8.3f}"),
             ("modes_lobpcg_s", "{:>8.3f}"), ("modes_iterations", "{:>4d}"), ("peak_mem_mb", "{:>8.0f}")]
     cells = [[("-" if r.get(c) is None else f.format(r[c]).strip()) for c, f in cols] for r in rows]

@@ -21,6 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..rotations import skew, skew_square
+from ..timing import timed
 
 
 class FlexiblePlate:
@@ -250,18 +251,20 @@ class ReducedPlate(FlexiblePlate):
         self.full = full
         self.fe = full.fe
         # "krylov": a plate's modes by the multigrid LOBPCG (fe/eigen.py); a wing keeps the direct solve
-        f, V = full.fe.clamped_modes(n_modes) if full.is_wing else full.fe.clamped_modes(n_modes, linear_solver)
+        with timed("setup_modes"):
+            f, V = full.fe.clamped_modes(n_modes) if full.is_wing else full.fe.clamped_modes(n_modes, linear_solver)
         Phi = V[full.fe.free]
         self.omega = 2.0 * np.pi * f              #: [rad/s] the modes' clamped frequencies
         self.Phi = Phi
         self.nf = Phi.shape[1]
         self.C, self.root, self.rP = full.C, full.root, full.rP
         from ..fe.blocks import on_device                       # the eigensolver's policy: CUDA
-        if not full.is_wing and linear_solver == "krylov" and on_device(self.fe.device):
-            S, self.M, self.K = _projections_device(self.fe, Phi)
-        else:
-            S = [[Phi.T @ (full.S[i][j] @ Phi) for j in range(3)] for i in range(3)]
-            self.M, self.K = (sp.csr_matrix(Phi.T @ (A @ Phi)) for A in (full.M, full.K))
+        with timed("setup_projections"):
+            if not full.is_wing and linear_solver == "krylov" and on_device(self.fe.device):
+                S, self.M, self.K = _projections_device(self.fe, Phi)
+            else:
+                S = [[Phi.T @ (full.S[i][j] @ Phi) for j in range(3)] for i in range(3)]
+                self.M, self.K = (sp.csr_matrix(Phi.T @ (A @ Phi)) for A in (full.M, full.K))
         self.S = [[sp.csr_matrix(S[i][j]) for j in range(3)] for i in range(3)]
         from ..fe.assembly import PatternStack
         self.S_stack = PatternStack([self.S[i][j] for i in range(3) for j in range(3)])

@@ -32,6 +32,7 @@ import warp as wp
 from ..kernels import plate as kp
 from ..kernels import prestress as kps
 from ..kernels import reduced as kr
+from ..timing import timed
 
 
 def point_operators(fe, st=None):
@@ -166,6 +167,21 @@ class ReducedThermalPrestress:
         #: the through-thickness fields whose resultants load the membrane (T0 alone for a symmetric stack)
         self.fields = [a for a in range(stack.nf) if np.any(stack.thermal_N[a] != 0.0)]
         self.pairs = mp.pairs
+        with timed("setup_prestress"):
+            H, H_dev = self._build(stiffening, mp)
+        self.H = H                                                              # (fields, pairs, n_nodes)
+        self._unpack_pairs = mp.unpack
+        self.nf = stack.nf
+        self.offsets = [float(stack.T_ref * stack.uniform[a]) for a in self.fields]
+        dev = fe.device
+        self._H = H_dev or [wp.array(Hk, dtype=wp.float64, device=dev) for Hk in H]     # built there: kept
+        self._partial = wp.zeros((H.shape[1], int(min(1024, H.shape[2]))), dtype=wp.float64, device=dev)
+        self._y = wp.zeros(H.shape[1], dtype=wp.float64, device=dev)
+
+    def _build(self, stiffening, mp):
+        """(H, its device arrays or None): on the device where the stiffening sends its many-column
+        membrane work there, else (or where that fails) on the host."""
+        stack = self.fe.stack
         H, H_dev = None, None
         #: how H was built: "device" (prestress_device.py, MG-PCG membrane solves) or "host" (SuperLU)
         self.built_on, self.membrane_iterations = "host", None
@@ -181,14 +197,7 @@ class ReducedThermalPrestress:
                 stiffening.multigrid = None           # as solve_membrane does after a failed solve
         if H is None:
             H = self._host_H(stiffening, mp)
-        self.H = H                                                              # (fields, pairs, n_nodes)
-        self._unpack_pairs = mp.unpack
-        self.nf = stack.nf
-        self.offsets = [float(stack.T_ref * stack.uniform[a]) for a in self.fields]
-        dev = fe.device
-        self._H = H_dev or [wp.array(Hk, dtype=wp.float64, device=dev) for Hk in H]     # built there: kept
-        self._partial = wp.zeros((H.shape[1], int(min(1024, H.shape[2]))), dtype=wp.float64, device=dev)
-        self._y = wp.zeros(H.shape[1], dtype=wp.float64, device=dev)
+        return H, H_dev
 
     def _host_H(self, stiffening, mp):
         """H on the host: sparse point operators, the membrane solves by solve_membrane_columns."""
