@@ -54,6 +54,8 @@ class PlateStiffening:
 
     #: the relative residual of its MG-PCG membrane solves
     rtol = MEMBRANE_RTOL
+    #: the membrane dofs' device free-dof maps (fe/device_matrices.FreeMap), made on the first MG solve
+    _mem_map = None
 
     def __init__(self, body: FlexiblePlate, device_solve=False):
         fe = body.fe
@@ -99,7 +101,7 @@ class PlateStiffening:
             from ..fe import multigrid as mg
             fe = self.body.fe
             from ..fe.device_matrices import FreeMap
-            if getattr(self, "_mem_map", None) is None:
+            if self._mem_map is None:
                 self._mem_map = FreeMap(fe.free[self.mem], fe.mesh.n_nodes, fe.device)
             with wp.ScopedDevice(fe.device):
                 b = self._mem_map.to_nodal(Fm)
