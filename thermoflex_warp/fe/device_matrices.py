@@ -56,20 +56,28 @@ class FreeMap:
         self.free_d = wp.array(free.astype(np.int32), dtype=wp.int32, device=device)
         self._row = wp.zeros((1, free.size), dtype=wp.float64, device=device)
 
+    def scatter(self, row, out) -> wp.array:
+        """The device free-dof row ``row`` (1, nf) into the nodal vector ``out`` (zero elsewhere)."""
+        out.zero_()
+        wp.launch(kb.scatter_row_kernel, dim=self.nf, inputs=[row, 0, self.free_d, flat_view(out)],
+                  device=self.device)
+        return out
+
+    def gather(self, y, j, out) -> wp.array:
+        """The free entries of the device nodal vector y into row j of the device block ``out`` (., nf)."""
+        wp.launch(kb.gather_row_kernel, dim=self.nf, inputs=[flat_view(y), self.free_d, j, out],
+                  device=self.device)
+        return out
+
     def to_nodal(self, x, out=None) -> wp.array:
         """The free-dof vector x (host) as a device nodal vector: into ``out`` if given, else a new one."""
         out = wp.zeros(self.n_nodes, dtype=km.vec6d, device=self.device) if out is None else out
         self._row.assign(np.ascontiguousarray(x, dtype=np.float64).reshape(1, -1))
-        out.zero_()
-        wp.launch(kb.scatter_row_kernel, dim=self.nf, inputs=[self._row, 0, self.free_d, flat_view(out)],
-                  device=self.device)
-        return out
+        return self.scatter(self._row, out)
 
     def from_nodal(self, y) -> np.ndarray:
         """The free-dof entries (host) of the device nodal vector y."""
-        wp.launch(kb.gather_row_kernel, dim=self.nf, inputs=[flat_view(y), self.free_d, 0, self._row],
-                  device=self.device)
-        return self._row.numpy()[0].copy()
+        return self.gather(y, 0, self._row).numpy()[0].copy()
 
 
 def plate_ineligible(fe) -> str | None:

@@ -21,8 +21,7 @@ import numpy as np
 import warp as wp
 import warp.sparse as wps
 
-from ..fe.device_matrices import flat_view
-from ..kernels import blocks as kb
+from ..fe.device_matrices import FreeMap
 from ..kernels import body_terms as kt
 from ..kernels import multigrid as km
 
@@ -58,7 +57,7 @@ class PlateProducts:
         self._out = wp.zeros((3, nn), dtype=km.vec6d, device=dev)    # the three P_j, nodal
         # the free-dof <-> nodal maps on the device: a host vector crosses as its nf entries, no
         # host full-length copy nor fancy indexing (31 ms a product at 1e6 dofs on an H200 host)
-        self._free_d = wp.array(self.free.astype(np.int32), dtype=wp.int32, device=dev)
+        self._map = FreeMap(self.free, nn, dev)
         self._dirs = wp.array(dirs.astype(np.int32), dtype=wp.int32, device=dev)
         self._xf = wp.zeros((1, nf), dtype=wp.float64, device=dev)
         self._kept = []                      # [_Kept] most recent first
@@ -73,27 +72,29 @@ class PlateProducts:
 
     # ------------------------------------------------------------------ products
     def _upload(self, x, into):
+        """x (host) into the device row ``into`` (1, nf) and, scattered, into the nodal vector _x."""
         into.assign(np.ascontiguousarray(x, dtype=np.float64).reshape(1, -1))
-        self._x.zero_()
-        wp.launch(kb.scatter_row_kernel, dim=self.nf, inputs=[into, 0, self._free_d, flat_view(self._x)],
-                  device=self.device)
+        self._map.scatter(into, self._x)
 
-    def _gather(self, y, row, out):
-        wp.launch(kb.gather_row_kernel, dim=self.nf, inputs=[flat_view(y), self._free_d, row, out],
-                  device=self.device)
+    def _find(self, x):
+        """The kept slot of the vector x, or None."""
+        for k in self._kept:
+            if k.host.shape == x.shape and np.array_equal(k.host, x):
+                return k
+        return None
 
     def _product(self, x) -> _Kept:
         """x's kept slot (its device copy and P_j(x)), formed where x is not among the last KEEP vectors."""
         x = np.asarray(x, dtype=float)
-        for k in self._kept:
-            if k.host.shape == x.shape and np.array_equal(k.host, x):
-                return k
+        kept = self._find(x)
+        if kept is not None:
+            return kept
         slot = self._spare.pop() if self._spare else self._kept.pop()
         self._upload(x, slot.x)
         km.split_directions(self._x, *self._parts)
         for j in range(3):
             wps.bsr_mv(self.Ms, self._parts[j], self._out[j], alpha=1.0, beta=0.0)
-            self._gather(self._out[j], j, slot.P)
+            self._map.gather(self._out[j], j, slot.P)
         slot.host = x.copy()
         self._kept.insert(0, slot)
         return slot
@@ -101,9 +102,9 @@ class PlateProducts:
     def device_vector(self, x):
         """x (1, nf) on the device: its kept copy, else uploaded into a scratch row (valid until the next call)."""
         x = np.asarray(x, dtype=float)
-        for k in self._kept:
-            if k.host.shape == x.shape and np.array_equal(k.host, x):
-                return k.x
+        kept = self._find(x)
+        if kept is not None:
+            return kept.x
         self._xf.assign(np.ascontiguousarray(x, dtype=np.float64).reshape(1, -1))
         return self._xf
 
@@ -124,8 +125,7 @@ class PlateProducts:
         """K x (free dofs)."""
         self._upload(x, self._xf)
         wps.bsr_mv(self.K, self._x, self._y, alpha=1.0, beta=0.0)
-        self._gather(self._y, 0, self._xf)
-        return self._xf.numpy()[0].copy()
+        return self._map.gather(self._y, 0, self._xf).numpy()[0].copy()
 
     # ------------------------------------------------------------------ B(q) and its consumers
     def base(self, rP):
