@@ -1,5 +1,9 @@
 """Vector kernels of the geometric multigrid (``thermoflex_warp/fe/multigrid.py``): one node
-(a ``vec6d`` of its six structural dofs w, w_x, w_y, w_xy, u, v) per thread, float64."""
+(a ``vec6d`` of its six structural dofs w, w_x, w_y, w_xy, u, v, or a ``vec2d`` of the membrane
+multigrid's u, v) per thread, float64.  The vector operations are generic over the node's vector
+type (Warp makes one overload per type at its first launch)."""
+from typing import Any
+
 import warp as wp
 
 wp.set_module_options({"enable_backward": False})
@@ -7,24 +11,27 @@ wp.set_module_options({"enable_backward": False})
 #: 6 x 6 nodal block and 6-vector of the structural dofs
 mat66d = wp.types.matrix(shape=(6, 6), dtype=wp.float64)
 vec6d = wp.types.vector(length=6, dtype=wp.float64)
+#: 2 x 2 nodal block and 2-vector of the membrane dofs u, v (fe/multigrid_membrane.py)
+mat22d = wp.types.matrix(shape=(2, 2), dtype=wp.float64)
+vec2d = wp.types.vector(length=2, dtype=wp.float64)
 
 
 @wp.kernel
-def axpy_kernel(x: wp.array(dtype=vec6d), y: wp.array(dtype=vec6d), alpha: wp.float64):
+def axpy_kernel(x: wp.array(dtype=Any), y: wp.array(dtype=Any), alpha: wp.float64):
     """y += alpha x."""
     i = wp.tid()
     y[i] = y[i] + alpha * x[i]
 
 
 @wp.kernel
-def xpby_kernel(x: wp.array(dtype=vec6d), y: wp.array(dtype=vec6d), beta: wp.float64):
+def xpby_kernel(x: wp.array(dtype=Any), y: wp.array(dtype=Any), beta: wp.float64):
     """y = x + beta y."""
     i = wp.tid()
     y[i] = x[i] + beta * y[i]
 
 
 def axpy(x, y, alpha):
-    """y += alpha x (vec6d arrays on one device)."""
+    """y += alpha x (vec6d or vec2d arrays on one device)."""
     wp.launch(axpy_kernel, dim=x.shape[0], inputs=[x, y, wp.float64(alpha)], device=x.device)
 
 
@@ -34,7 +41,7 @@ def xpby(x, y, beta):
 
 
 @wp.kernel
-def lincomb_kernel(a: wp.array(dtype=vec6d), y: wp.array(dtype=vec6d), z: wp.array(dtype=vec6d),
+def lincomb_kernel(a: wp.array(dtype=Any), y: wp.array(dtype=Any), z: wp.array(dtype=Any),
                    alpha: wp.float64, beta: wp.float64):
     """z = alpha a + beta y (z may be y)."""
     i = wp.tid()
@@ -48,7 +55,7 @@ def lincomb(a, y, z, alpha, beta):
 
 
 @wp.kernel
-def scale_kernel(x: wp.array(dtype=vec6d), alpha: wp.float64):
+def scale_kernel(x: wp.array(dtype=Any), alpha: wp.float64):
     """x *= alpha."""
     i = wp.tid()
     x[i] = alpha * x[i]
@@ -60,8 +67,8 @@ def scale(x, alpha):
 
 
 @wp.kernel
-def gather_blocks_kernel(values: wp.array(dtype=mat66d), index: wp.array(dtype=wp.int32),
-                         out: wp.array(dtype=mat66d)):
+def gather_blocks_kernel(values: wp.array(dtype=Any), index: wp.array(dtype=wp.int32),
+                         out: wp.array(dtype=Any)):
     """out[i] = values[index[i]] (e.g. the diagonal blocks of a BSR matrix)."""
     i = wp.tid()
     out[i] = values[index[i]]
@@ -98,6 +105,19 @@ def combine_blocks(ms, k, kg, cms, ck, ckg, rows, cols, keep, out):
     wp.launch(combine_blocks_kernel, dim=rows.shape[0],
               inputs=[ms, k, ms if kg is None else kg, 0 if kg is None else 1, mat66d(*cms.ravel()),
                       wp.float64(ck), wp.float64(ckg), rows, cols, keep, out], device=ms.device)
+    return out
+
+
+@wp.kernel
+def membrane_blocks_kernel(values: wp.array(dtype=mat66d), out: wp.array(dtype=mat22d)):
+    """out[b] = the (u, v) x (u, v) sub-block (rows and columns 4, 5) of the 6 x 6 block values[b]."""
+    b = wp.tid()
+    v = values[b]
+    out[b] = mat22d(v[4, 4], v[4, 5], v[5, 4], v[5, 5])
+
+
+def membrane_blocks(values, out):
+    wp.launch(membrane_blocks_kernel, dim=values.shape[0], inputs=[values, out], device=values.device)
     return out
 
 

@@ -40,19 +40,23 @@ SAME = (DOF_DIRECTION[:, None] == DOF_DIRECTION[None, :]).astype(float)
 
 
 def flat_view(v: wp.array) -> wp.array:
-    """The vec6d nodal vector v as a float64 array of its 6 n dofs (a view, no copy)."""
-    return v.view(wp.float64).reshape((6 * v.shape[0],))
+    """The nodal vector v (vec6d, or the membrane multigrid's vec2d) as a float64 array of its dofs
+    (a view, no copy)."""
+    w = v.view(wp.float64)
+    return w.reshape((w.size,))
 
 
 class FreeMap:
     """A plate's free-dof <-> nodal maps on its device: a host free-dof vector crosses as its nf entries
     and a kernel scatters it into a vec6d nodal vector (zero elsewhere); a kernel gathers a nodal
     vector's free entries, which cross back.  No host full-length vector nor fancy indexing (which
-    took ~10 ms a round trip at 1e6 dofs on the host)."""
+    took ~10 ms a round trip at 1e6 dofs on the host).  ``nd``: dofs a node of the nodal vectors (6; 2
+    for the membrane multigrid's vec2d, ``free`` then in its numbering, fe/multigrid_membrane.py)."""
 
-    def __init__(self, free, n_nodes, device):
+    def __init__(self, free, n_nodes, device, nd=6):
         free = np.asarray(free)
         self.n_nodes, self.device, self.nf = int(n_nodes), device, free.size
+        self.vec = {6: km.vec6d, 2: km.vec2d}[nd]
         self.free_d = wp.array(free.astype(np.int32), dtype=wp.int32, device=device)
         self._row = wp.zeros((1, free.size), dtype=wp.float64, device=device)
 
@@ -71,7 +75,7 @@ class FreeMap:
 
     def to_nodal(self, x, out=None) -> wp.array:
         """The free-dof vector x (host) as a device nodal vector: into ``out`` if given, else a new one."""
-        out = wp.zeros(self.n_nodes, dtype=km.vec6d, device=self.device) if out is None else out
+        out = wp.zeros(self.n_nodes, dtype=self.vec, device=self.device) if out is None else out
         self._row.assign(np.ascontiguousarray(x, dtype=np.float64).reshape(1, -1))
         return self.scatter(self._row, out)
 

@@ -38,6 +38,8 @@ import warp as wp
 import warp.sparse as wps
 
 from . import linalg
+from .prolongation import (_locate_1d, hermite_prolongation_1d, linear_prolongation_1d,  # noqa: F401
+                           membrane_prolongation, prolongation)
 from ..kernels import multigrid as km
 
 #: capture the V-cycle as a CUDA graph on CUDA devices (Multigrid.apply); False: plain launches
@@ -45,70 +47,11 @@ GRAPHS = True
 
 mat66d = km.mat66d
 vec6d = km.vec6d
-
-
-# ------------------------------------------------------------------ prolongation (host)
-def _locate_1d(n_c: int, n_f: int):
-    """Coarse interval and local coordinate s in [0, 1] of each of the n_f + 1 fine nodes of a
-    segment cut into n_c coarse and n_f fine intervals."""
-    x = np.arange(n_f + 1) * (n_c / n_f)                 # in coarse intervals
-    e = np.minimum(np.floor(x + 1e-12).astype(int), n_c - 1)
-    return e, x - e
-
-
-def hermite_prolongation_1d(n_c: int, h_c: float, n_f: int = None) -> sp.csr_matrix:
-    """(2 (n_f + 1), 2 (n_c + 1)): (value, slope) pairs at the fine nodes of the C1 piecewise cubic
-    Hermite interpolant on the coarse nodes (spacing h_c [m]; n_f = 2 n_c by default, the nested
-    halving, else any fine count: the non-nested interpolation); index 2 node + (0 value, 1 slope).
-    At the midpoint of a coarse interval: value (w0 + w1)/2 + h (s0 - s1)/8, slope
-    3 (w1 - w0)/(2 h) - (s0 + s1)/4."""
-    n_f = 2 * n_c if n_f is None else n_f
-    e, s = _locate_1d(n_c, n_f)
-    h = h_c
-    value = np.stack([1 - 3 * s ** 2 + 2 * s ** 3, h * (s - 2 * s ** 2 + s ** 3), 3 * s ** 2 - 2 * s ** 3,
-                      h * (s ** 3 - s ** 2)], axis=1)
-    slope = np.stack([(6 * s ** 2 - 6 * s) / h, 1 - 4 * s + 3 * s ** 2, (6 * s - 6 * s ** 2) / h,
-                      3 * s ** 2 - 2 * s], axis=1)
-    cols = np.stack([2 * e, 2 * e + 1, 2 * e + 2, 2 * e + 3], axis=1)
-    i = np.arange(n_f + 1)
-    rows = np.concatenate([np.repeat(2 * i, 4), np.repeat(2 * i + 1, 4)])
-    A = sp.csr_matrix((np.concatenate([value.ravel(), slope.ravel()]),
-                       (rows, np.concatenate([cols.ravel(), cols.ravel()]))), shape=(2 * (n_f + 1), 2 * (n_c + 1)))
-    A.data[np.abs(A.data) < 1e-14 * max(1.0, 1.0 / h)] = 0.0       # exact zeros at the coarse nodes
-    A.eliminate_zeros()
-    return A
-
-
-def linear_prolongation_1d(n_c: int, n_f: int = None) -> sp.csr_matrix:
-    """(n_f + 1, n_c + 1): linear interpolation at the fine nodes (n_f = 2 n_c by default)."""
-    n_f = 2 * n_c if n_f is None else n_f
-    e, s = _locate_1d(n_c, n_f)
-    i = np.arange(n_f + 1)
-    A = sp.csr_matrix((np.concatenate([1 - s, s]), (np.concatenate([i, i]), np.concatenate([e, e + 1]))),
-                      shape=(n_f + 1, n_c + 1))
-    A.eliminate_zeros()
-    return A
-
-
-def prolongation(coarse, fine=None) -> sp.csr_matrix:
-    """Full-dof P (6 n_fine, 6 n_coarse) from the PlateMesh ``coarse`` to ``fine`` (same plate;
-    default the grid halved from it in both directions, 2 nx x 2 ny, where P is exact): the coarse
-    BFS Hermite interpolant's (w, w_x, w_y, w_xy) and the bilinear u, v at the fine nodes."""
-    nx, ny = coarse.nx, coarse.ny
-    fnx, fny = (2 * nx, 2 * ny) if fine is None else (fine.nx, fine.ny)
-    nfx, ncx = fnx + 1, nx + 1                       # fine / coarse nodes along x
-    Hx, Hy = hermite_prolongation_1d(nx, coarse.a, fnx), hermite_prolongation_1d(ny, coarse.b, fny)
-    B = sp.kron(Hy, Hx, format="coo")                # rows (2 jf + dy) * 2 nfx + (2 if + dx)
-    ry, rx = np.divmod(B.row, 2 * nfx)
-    cy, cx = np.divmod(B.col, 2 * ncx)
-    row = 6 * (rx // 2 + nfx * (ry // 2)) + (rx % 2) + 2 * (ry % 2)      # dof = dx + 2 dy
-    col = 6 * (cx // 2 + ncx * (cy // 2)) + (cx % 2) + 2 * (cy % 2)
-    L = sp.kron(linear_prolongation_1d(ny, fny), linear_prolongation_1d(nx, fnx), format="coo")  # node -> node
-    rows = np.concatenate([row, 6 * L.row + 4, 6 * L.row + 5])
-    cols = np.concatenate([col, 6 * L.col + 4, 6 * L.col + 5])
-    vals = np.concatenate([B.data, L.data, L.data])
-    n_f, n_c = nfx * (fny + 1), ncx * (ny + 1)
-    return sp.csr_matrix((vals, (rows, cols)), shape=(6 * n_f, 6 * n_c))
+#: the nodal vector and block types by dofs a node: 6 the plate's (w, w_x, w_y, w_xy, u, v), 2 the
+#: membrane multigrid's (u, v; fe/multigrid_membrane.py)
+VEC = {6: km.vec6d, 2: km.vec2d}
+MAT = {6: km.mat66d, 2: km.mat22d}
+# the prolongations: fe/prolongation.py
 
 
 def fixed_mask(mesh, root_inplane="determinate") -> np.ndarray:
@@ -167,15 +110,15 @@ def mesh_ladder(mesh, coarsest_nodes=300 // 6, odd="stop"):
 
 
 # ------------------------------------------------------------------ host <-> warp BSR
-def to_bsr(A: sp.spmatrix, device) -> wps.BsrMatrix:
-    """A host sparse matrix of 6 x 6 blocks (its shape multiples of 6) as a warp BSR matrix."""
-    B = sp.bsr_matrix(A, blocksize=(6, 6))
+def to_bsr(A: sp.spmatrix, device, nd=6) -> wps.BsrMatrix:
+    """A host sparse matrix of nd x nd blocks (its shape multiples of nd; 6 or 2) as a warp BSR matrix."""
+    B = sp.bsr_matrix(A, blocksize=(nd, nd))
     B.sort_indices()
-    rows = np.repeat(np.arange(B.shape[0] // 6), np.diff(B.indptr)).astype(np.int32)
-    return wps.bsr_from_triplets(B.shape[0] // 6, B.shape[1] // 6,
+    rows = np.repeat(np.arange(B.shape[0] // nd), np.diff(B.indptr)).astype(np.int32)
+    return wps.bsr_from_triplets(B.shape[0] // nd, B.shape[1] // nd,
                                  wp.array(rows, dtype=wp.int32, device=device),
                                  wp.array(B.indices.astype(np.int32), dtype=wp.int32, device=device),
-                                 wp.array(np.ascontiguousarray(B.data), dtype=mat66d, device=device),
+                                 wp.array(np.ascontiguousarray(B.data), dtype=MAT[nd], device=device),
                                  prune_numerical_zeros=False)
 
 
@@ -195,18 +138,18 @@ def constrained(A: sp.spmatrix, fixed: np.ndarray) -> sp.csr_matrix:
     return (keep @ A @ keep + sp.diags(fixed.astype(float))).tocsr()
 
 
-def block_diagonal_inverse(A: sp.spmatrix) -> np.ndarray:
-    """(n_nodes, 6, 6): the inverses of the 6 x 6 nodal diagonal blocks of A."""
+def block_diagonal_inverse(A: sp.spmatrix, nd=6) -> np.ndarray:
+    """(n_nodes, nd, nd): the inverses of the nd x nd nodal diagonal blocks of A."""
     C = sp.coo_matrix(A)
-    keep = C.row // 6 == C.col // 6
-    D = np.zeros((A.shape[0] // 6, 6, 6))
-    np.add.at(D, (C.row[keep] // 6, C.row[keep] % 6, C.col[keep] % 6), C.data[keep])
+    keep = C.row // nd == C.col // nd
+    D = np.zeros((A.shape[0] // nd, nd, nd))
+    np.add.at(D, (C.row[keep] // nd, C.row[keep] % nd, C.col[keep] % nd), C.data[keep])
     return np.linalg.inv(D)
 
 
 def diagonal_blocks(A: wps.BsrMatrix) -> np.ndarray:
-    """(n_rows, 6, 6) on the host: the diagonal blocks of a square warp BSR matrix (gathered on the
-    device; only they cross to the host).  A row without a stored diagonal block raises."""
+    """(n_rows, nd, nd) on the host: the diagonal blocks of a square warp BSR matrix of nd x nd blocks
+    (gathered on the device; only they cross to the host).  A row without a stored diagonal block raises."""
     nnz = int(A.nnz_sync()) if hasattr(A, "nnz_sync") else A.nnz
     off = A.offsets.numpy()[:A.nrow + 1]
     cols = A.columns.numpy()[:nnz]
@@ -214,20 +157,20 @@ def diagonal_blocks(A: wps.BsrMatrix) -> np.ndarray:
     at = np.flatnonzero(cols == rows)
     if at.size != A.nrow:
         raise ValueError(f"{A.nrow - at.size} rows of the BSR matrix have no diagonal block")
-    out = wp.zeros(A.nrow, dtype=mat66d, device=A.device)
+    out = wp.zeros(A.nrow, dtype=MAT[A.block_shape[0]], device=A.device)
     km.gather_blocks(A.values, wp.array(at.astype(np.int32), dtype=wp.int32, device=A.device), out)
     return out.numpy()
 
 
 def _diag_bsr(blocks: np.ndarray, device) -> wps.BsrMatrix:
-    return wps.bsr_diag(wp.array(np.ascontiguousarray(blocks), dtype=mat66d, device=device))
+    return wps.bsr_diag(wp.array(np.ascontiguousarray(blocks), dtype=MAT[blocks.shape[-1]], device=device))
 
 
 def _lambda_max(A: wps.BsrMatrix, Dinv: wps.BsrMatrix, iterations=30, seed=0) -> float:
     """Largest eigenvalue of D^-1 A by power iteration in the A-norm, on A's device (setup only:
     3 ``bsr_mv`` an iteration; on the host these were 20 s of the 580x290 setup on an H200 host)."""
-    n, device = A.nrow, A.device
-    x = wp.array(np.random.default_rng(seed).standard_normal((n, 6)), dtype=vec6d, device=device)
+    n, device, nd = A.nrow, A.device, A.block_shape[0]
+    x = wp.array(np.random.default_rng(seed).standard_normal((n, nd)), dtype=VEC[nd], device=device)
     t, y, Ay = (wp.zeros_like(x) for _ in range(3))
     lam = 0.0
     for _ in range(iterations):
@@ -247,18 +190,19 @@ class Level:
 
     def __init__(self, mesh, A: wps.BsrMatrix, fixed: np.ndarray, device, block=True, host=None):
         self.mesh, self.A, self.device = mesh, A, device
-        self.fixed = fixed                                  # (n_nodes, 6) bool
+        self.fixed = fixed                                  # (n_nodes, nd) bool
         self.n = mesh.n_nodes
+        nd = self.nd = A.block_shape[0]
         self._host = None if host is None else sp.csr_matrix(host)
         if block:        # the diagonal blocks from the device matrix where no host copy is at hand
-            Dinv = block_diagonal_inverse(self._host) if host is not None else np.linalg.inv(diagonal_blocks(A))
+            Dinv = block_diagonal_inverse(self._host, nd) if host is not None else np.linalg.inv(diagonal_blocks(A))
         else:                                               # the scalar diagonal (for comparison)
-            Dinv = np.zeros((self.n, 6, 6))
-            Dinv[:, np.arange(6), np.arange(6)] = (1.0 / self.host.diagonal()).reshape(-1, 6)
+            Dinv = np.zeros((self.n, nd, nd))
+            Dinv[:, np.arange(nd), np.arange(nd)] = (1.0 / self.host.diagonal()).reshape(-1, nd)
         self.Dinv = _diag_bsr(Dinv, device)
         self.lam_max = _lambda_max(A, self.Dinv)
         self.P = self.R = None                              # from the coarser level to this one
-        z = lambda: wp.zeros(self.n, dtype=vec6d, device=device)
+        z = lambda: wp.zeros(self.n, dtype=VEC[nd], device=device)
         self.b, self.x, self.r, self.d = z(), z(), z(), z()
 
     @property
@@ -282,7 +226,20 @@ class Multigrid:
     1.1 lam_max] of D^-1 A) or "jacobi" (``steps`` damped block-Jacobi sweeps, weight
     ``omega / lam_max``), the same before and after the coarse correction; D the 6 x 6 nodal
     blocks (``block=False``: the scalar diagonal, for comparison).  ``odd``: the grid ladder's
-    rule for odd element counts (:func:`mesh_ladder`; "coarsen" takes the non-nested grids)."""
+    rule for odd element counts (:func:`mesh_ladder`; "coarsen" takes the non-nested grids).
+    A subclass with other dofs a node sets :attr:`nd` and its masks and prolongations
+    (fe/multigrid_membrane.py)."""
+
+    #: dofs a node (the nodal blocks nd x nd, the vectors VEC[nd])
+    nd = 6
+
+    def fixed_mask(self, mesh, root_inplane):
+        """(n_nodes, nd) bool: the held dofs of a grid."""
+        return fixed_mask(mesh, root_inplane)
+
+    def prolongation(self, coarse, fine):
+        """(nd n_fine, nd n_coarse) host P from the grid ``coarse`` to ``fine``."""
+        return prolongation(coarse, fine)
 
     def __init__(self, K, mesh, root_inplane="determinate", device="cpu", smoother="chebyshev", steps=2,
                  ratio=10.0, omega=1.0, coarsest_nodes=50, cycle="V", block=True, odd="stop"):
@@ -290,19 +247,19 @@ class Multigrid:
         self.ratio, self.omega, self.block = ratio, omega, block
         self.gamma = 2 if cycle == "W" else 1
         self.meshes = meshes = mesh_ladder(mesh, coarsest_nodes, odd)
-        #: per grid its (n_nodes, 6) fixed mask; per coarse grid the prolongation P to the next finer
+        #: per grid its (n_nodes, nd) fixed mask; per coarse grid the prolongation P to the next finer
         #: grid and R = P^T (device BSR), kept while the operators are rebuilt (:meth:`set_operator`)
-        self.fixed = [fixed_mask(m, root_inplane) for m in meshes]
+        self.fixed = [self.fixed_mask(m, root_inplane) for m in meshes]
         self.P, self.R = [], []
         for k, coarse in enumerate(meshes[1:]):
             keep_f = sp.diags((~self.fixed[k].ravel()).astype(float))
             keep_c = sp.diags((~self.fixed[k + 1].ravel()).astype(float))
-            P = to_bsr(keep_f @ prolongation(coarse, meshes[k]) @ keep_c, device)
+            P = to_bsr(keep_f @ self.prolongation(coarse, meshes[k]) @ keep_c, device, self.nd)
             self.P.append(P)
             self.R.append(wps.bsr_transposed(P))
         self.levels = []
         if K is not None:
-            self.set_operator(to_bsr(constrained(K, self.fixed[0].ravel()), device))
+            self.set_operator(to_bsr(constrained(K, self.fixed[0].ravel()), device, self.nd))
 
     def __copy__(self):
         """A shallow copy (the grids and prolongations shared) without the captured cycle: a graph
@@ -317,28 +274,28 @@ class Multigrid:
         """(Re)build the levels for the fine constrained operator ``A`` (device BSR; ``host`` its
         host CSR if at hand): the Galerkin coarse operators with the kept prolongations, the
         block-Jacobi inverses, lambda_max and the coarsest inverse."""
-        device, block = self.device, self.block
+        device, block, nd = self.device, self.block, self.nd
         self._graph = None                                  # the captured cycle belongs to the operators
         self.levels = [Level(self.meshes[0], A, self.fixed[0], device, block, host=host)]
         for k, coarse in enumerate(self.meshes[1:]):
             fine = self.levels[-1]
             P, R, cfix = self.P[k], self.R[k], self.fixed[k + 1]
             Ac = wps.bsr_mm(R, wps.bsr_mm(fine.A, P))                    # Galerkin product on the device
-            ident = np.zeros((coarse.n_nodes, 6, 6))
-            ident[:, np.arange(6), np.arange(6)] = cfix
+            ident = np.zeros((coarse.n_nodes, nd, nd))
+            ident[:, np.arange(nd), np.arange(nd)] = cfix
             Ac = wps.bsr_axpy(_diag_bsr(ident, device), Ac)               # 1 on the fixed diagonal
             fine.P, fine.R = P, R
             self.levels.append(Level(coarse, Ac, cfix, device, block))
         last = self.levels[-1]
-        self._coarse_dense = 6 * last.n <= 1800
+        self._coarse_dense = nd * last.n <= 1800
         if self._coarse_dense:
             Cinv = np.linalg.inv(last.host.toarray())
             Cinv = 0.5 * (Cinv + Cinv.T)
-            blocks = Cinv.reshape(last.n, 6, last.n, 6).transpose(0, 2, 1, 3).reshape(-1, 6, 6)
+            blocks = Cinv.reshape(last.n, nd, last.n, nd).transpose(0, 2, 1, 3).reshape(-1, nd, nd)
             rows, cols = np.divmod(np.arange(last.n * last.n), last.n)
             self.Cinv = wps.bsr_from_triplets(last.n, last.n, wp.array(rows.astype(np.int32), device=device),
                                               wp.array(cols.astype(np.int32), device=device),
-                                              wp.array(np.ascontiguousarray(blocks), dtype=mat66d, device=device),
+                                              wp.array(np.ascontiguousarray(blocks), dtype=MAT[nd], device=device),
                                               prune_numerical_zeros=False)
         else:
             self.Cinv = linalg.factorize(last.host.tocsc())
@@ -349,7 +306,7 @@ class Multigrid:
         are dropped).  Returns (u full-dof, zero at the fixed dofs; iterations)."""
         L = self.levels[0]
         g = np.where(L.fixed.ravel(), 0.0, np.asarray(f, dtype=float))
-        b = wp.array(g.reshape(-1, 6), dtype=vec6d, device=self.device)
+        b = wp.array(g.reshape(-1, self.nd), dtype=VEC[self.nd], device=self.device)
         x = wp.zeros_like(b)
         its, _ = pcg(L.A, b, x, self, rtol, maxiter)
         return x.numpy().ravel(), its
@@ -360,7 +317,7 @@ class Multigrid:
         graph-capturable when the coarsest solve is the host one."""
         from warp.optim.linear import LinearOperator
         L = self.levels[0]
-        tmp = wp.zeros(L.n, dtype=vec6d, device=self.device)
+        tmp = wp.zeros(L.n, dtype=VEC[self.nd], device=self.device)
 
         def matvec(x, y, z, alpha, beta):
             self.apply(x, tmp)
@@ -403,7 +360,7 @@ class Multigrid:
             if self._coarse_dense:
                 wps.bsr_mv(self.Cinv, b, x, alpha=1.0, beta=0.0)
             else:
-                x.assign(self.Cinv.solve(b.numpy().ravel()).reshape(-1, 6))
+                x.assign(self.Cinv.solve(b.numpy().ravel()).reshape(-1, self.nd))
             return
         C = self.levels[level + 1]
         x.zero_()
@@ -463,13 +420,15 @@ def plate_ineligible(fe, coarsest_nodes, odd) -> str | None:
     return None
 
 
-def plate_hierarchy(fe, coarsest_nodes, odd) -> "Multigrid":
+def plate_hierarchy(fe, coarsest_nodes, odd, cls=None) -> "Multigrid":
     """The grid ladder and prolongations of a PlateFE's mesh and supports on its device (no operator
-    set), built once per (fe, coarsest_nodes, odd) and shared: ``copy.copy`` it and ``set_operator``."""
+    set), built once per (fe, coarsest_nodes, odd, class: Multigrid or a subclass) and shared:
+    ``copy.copy`` it and ``set_operator``."""
+    cls = Multigrid if cls is None else cls
     cache = fe.__dict__.setdefault("_mg_hierarchies", {})
-    key = (int(coarsest_nodes), odd)
+    key = (int(coarsest_nodes), odd, cls)
     if key not in cache:
-        cache[key] = Multigrid(None, fe.mesh, fe.root_inplane, fe.device, coarsest_nodes=coarsest_nodes, odd=odd)
+        cache[key] = cls(None, fe.mesh, fe.root_inplane, fe.device, coarsest_nodes=coarsest_nodes, odd=odd)
     return cache[key]
 
 
@@ -493,7 +452,7 @@ class BlockJacobi:
 
 
 def pcg(A: wps.BsrMatrix, b, x, M, rtol=1e-8, maxiter=10000):
-    """Preconditioned CG on A x = b (vec6d arrays; x the start, overwritten) with ``M.apply(r, z)``;
+    """Preconditioned CG on A x = b (nodal vec6d or vec2d arrays; x the start, overwritten) with ``M.apply(r, z)``;
     A a constrained operator (identity rows at the fixed dofs): b must be zero there, else x
     takes b's fixed entries (the free part is still the K_ff solution);
     stops at ||b - A x||_2 <= rtol ||b||_2 (the recursive residual).  Returns (iterations,

@@ -29,13 +29,15 @@ MEMBRANE_RTOL = 1e-12
 COLUMNS_ON_DEVICE = "cuda"
 
 
-def membrane_multigrid(fe):
+def membrane_multigrid(fe, nd=2):
     """The device V-cycle for the plate's membrane solves K_mm u_m = F_m (the stiffening's problem: the
-    bending dofs held), on the constrained K with every bending dof held by the identity trick,
-    blockdiag(I, K_mm) in the nodal layout (fe/device_matrices.py; the hierarchy of the structure-Krylov
-    backend, solvers/structural_krylov.py).  A laminate with B != 0 takes it too: its K_bm block is
-    held out with the bending dofs, as in the host's K_mm.  None where it does not apply (a mesh without
-    a coarser grid, supports off the rule): SuperLU then."""
+    bending dofs held).  ``nd = 2``: on K_mm itself, 2 x 2 blocks of (u, v) (fe/multigrid_membrane.py;
+    the single solves); ``nd = 6``: on the constrained K with every bending dof held by the identity
+    trick, blockdiag(I, K_mm) in the plate's nodal layout (fe/device_matrices.py; the hierarchy of the
+    structure-Krylov backend, solvers/structural_krylov.py), which the many-column block cycle of
+    fe/multigrid_block.py takes.  A laminate with B != 0 takes it too: its K_bm block is held out with
+    the bending dofs, as in the host's K_mm.  None where it does not apply (a mesh without a coarser
+    grid, supports off the rule): SuperLU then."""
     from ..fe import multigrid as mg
     from ..fe.device_matrices import COARSEST_NODES, ODD, PlateOperators, plate_ineligible
     if plate_ineligible(fe) is not None:
@@ -45,17 +47,31 @@ def membrane_multigrid(fe):
     held[:, :4] = True                                   # w and its slopes: the membrane problem alone
     with wp.ScopedDevice(fe.device):
         K = PlateOperators(fe, held).combine(np.zeros((6, 6)), 1.0)
-        return copy.copy(mg.plate_hierarchy(fe, COARSEST_NODES, ODD)).set_operator(K)
+        if nd == 6:
+            return copy.copy(mg.plate_hierarchy(fe, COARSEST_NODES, ODD)).set_operator(K)
+        from ..fe.multigrid_membrane import MembraneMultigrid, membrane_operator
+        hierarchy = mg.plate_hierarchy(fe, COARSEST_NODES, ODD, MembraneMultigrid)
+        return copy.copy(hierarchy).set_operator(membrane_operator(K))
+
+
+#: PlateStiffening's many-column hierarchy before its first use
+_UNBUILT = object()
 
 
 class PlateStiffening:
     """Unit-load geometric stiffness matrices of one plate (free dofs).  ``device_solve``: the membrane
-    solves by MG-PCG on the device where :func:`membrane_multigrid` applies (else SuperLU's factor)."""
+    solves by MG-PCG on the device where :func:`membrane_multigrid` applies (else SuperLU's factor):
+    one at a time by the 2 x 2 membrane multigrid (:attr:`membrane_mg`), many columns at once by the
+    block cycle on the 6 x 6 one (:attr:`multigrid`, built on first use)."""
 
     #: the relative residual of its MG-PCG membrane solves
     rtol = MEMBRANE_RTOL
-    #: the membrane dofs' device free-dof maps (fe/device_matrices.FreeMap), made on the first MG solve
+    #: the membrane dofs' device free-dof maps (fe/device_matrices.FreeMap, the membrane multigrid's
+    #: numbering), made on the first MG solve
     _mem_map = None
+    #: the 2 x 2 membrane multigrid of the single solves (None: SuperLU)
+    membrane_mg = None
+    _mg6 = None
 
     def __init__(self, body: FlexiblePlate, device_solve=False):
         fe = body.fe
@@ -63,8 +79,9 @@ class PlateStiffening:
         dirs = fe.direction[fe.free]
         self.mem = fe.free_groups()[1]                 # membrane dofs among the free ones
         self._lu = None
-        #: the device V-cycle of the membrane solves (membrane_multigrid), None: SuperLU
-        self.multigrid = membrane_multigrid(fe) if device_solve else None
+        #: the device V-cycle of the single membrane solves (membrane_multigrid), None: SuperLU
+        self.membrane_mg = membrane_multigrid(fe) if device_solve else None
+        self._mg6 = None if self.membrane_mg is None else _UNBUILT
         loads = []
         for k in range(3):                              # frame acceleration a_P = e_k
             loads.append(-body.Sbar[k])
@@ -86,6 +103,21 @@ class PlateStiffening:
         self._unit = None
 
     @property
+    def multigrid(self):
+        """The 6 x 6 membrane multigrid (:func:`membrane_multigrid` with nd = 6) of the many-column solves
+        (:meth:`solve_membrane_columns`, structure/prestress_device.py), built on first use; None where
+        the membrane solves are SuperLU's.  Setting it to None sends every membrane solve to SuperLU."""
+        if self._mg6 is _UNBUILT:
+            self._mg6 = membrane_multigrid(self.body.fe, nd=6)
+        return self._mg6
+
+    @multigrid.setter
+    def multigrid(self, value):
+        self._mg6 = value
+        if value is None:
+            self.membrane_mg = None
+
+    @property
     def lu(self):
         """SuperLU's factor of the free membrane stiffness K_mm, built on first use (the reduced model's
         prestress operator solves many right-hand sides with it, prestress.py)."""
@@ -94,19 +126,19 @@ class PlateStiffening:
         return self._lu
 
     def solve_membrane(self, Fm):
-        """K_mm u_m = Fm (free membrane dofs): MG-PCG on the device with blockdiag(I, K_mm)
-        (:func:`membrane_multigrid`; a right-hand side zero on the bending dofs keeps them zero), to
-        MEMBRANE_RTOL; else, or if that fails, SuperLU."""
-        if self.multigrid is not None:
+        """K_mm u_m = Fm (free membrane dofs): MG-PCG on the device with K_mm in 2 x 2 nodal blocks
+        (:func:`membrane_multigrid`), to MEMBRANE_RTOL; else, or if that fails, SuperLU."""
+        if self.membrane_mg is not None:
             from ..fe import multigrid as mg
-            fe = self.body.fe
             from ..fe.device_matrices import FreeMap
+            from ..fe.multigrid_membrane import membrane_dofs
+            fe, cyc = self.body.fe, self.membrane_mg
             if self._mem_map is None:
-                self._mem_map = FreeMap(fe.free[self.mem], fe.mesh.n_nodes, fe.device)
+                self._mem_map = FreeMap(membrane_dofs(fe.free[self.mem]), fe.mesh.n_nodes, fe.device, nd=2)
             with wp.ScopedDevice(fe.device):
                 b = self._mem_map.to_nodal(Fm)
                 x = wp.zeros_like(b)
-                its, res = mg.pcg(self.multigrid.levels[0].A, b, x, self.multigrid, MEMBRANE_RTOL, 1000)
+                its, res = mg.pcg(cyc.levels[0].A, b, x, cyc, MEMBRANE_RTOL, 1000)
             if res <= MEMBRANE_RTOL:
                 self.membrane_iterations = its
                 return self._mem_map.from_nodal(x)
