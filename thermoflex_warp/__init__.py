@@ -16,6 +16,7 @@ _EXPORTS = {
     "Simulation": "simulation", "Results": "io.results", "load_results": "io.results",
     "modes": "analysis.modes", "stability": "analysis.stability", "sweep": "sweeps",
     "Model": "model", "build_model": "model", "State": "state",
+    "keep_freed_memory": "host_memory",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -318,6 +318,8 @@ def main(argv=None):
         return EXIT_BAD_INPUT
     commands = {"run": cmd_run, "cases": cmd_cases, "modes": cmd_modes, "stability": cmd_stability,
                 "sweep": cmd_sweep, "check": cmd_check, "bench": cmd_bench}
+    from .host_memory import keep_freed_memory
+    keep_freed_memory()          # fine meshes: the large host temporaries reuse freed memory (host_memory.py)
     try:
         return commands[args.command](args)
     except CaseError as exc:

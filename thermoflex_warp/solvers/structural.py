@@ -281,12 +281,13 @@ class StructuralStepper:
         start = self.start
         a1 = start.copy() if start is not None and start.shape == a_n.shape else a_n.copy()
         t_f = s.t + (1.0 - af) * h
+        pre = self._predictor(s, h)
         length = self.reach
         change = np.inf
         if not reuse:
             self._lu = None
         for it in range(1, self.max_iter + 1):
-            trial, mid = self._states(s, a_n, a1, h, t_f)
+            trial, mid = self._states(s, a_n, a1, h, t_f, pre)
             a_m = (1.0 - am) * a1 + am * a_n
             if nr:
                 M, Q, (Mrr, Mrf, Kg, I) = self._mass_and_forces(mid, t_f, a_m[:3], a_m[3:6])
@@ -317,7 +318,7 @@ class StructuralStepper:
                 change = max(change, b * h * h * float(np.abs(da[3:6]).max()) * length,
                              b * h * h * float(np.abs(da[:3]).max()))
             if change <= self.tol * self.displacement_scale(s, trial) + ROUNDOFF * length:
-                trial, _ = self._states(s, a_n, a1, h, t_f)
+                trial, _ = self._states(s, a_n, a1, h, t_f, pre)
                 return trial, it
         raise ConvergenceError(
             f"structural Newton did not converge at t = {s.t + h:.6g} s (step {step_index}): last displacement "
@@ -343,13 +344,36 @@ class StructuralStepper:
         (a rotation correction dtheta moves the plate points by up to L dtheta); a constant of the structure."""
         return max(float(np.linalg.norm(m.root)) + float(np.hypot(m.length, 0.5 * m.width)) for m in self.st.meshes)
 
-    def _states(self, s, a_n, a1, h, t_f):
+    def _predictor(self, s, h):
+        """The parts of a step's flexible states that do not depend on the accelerations a1: q_n + h q'_n,
+        (1/2 - beta) q''_n, (1 - gamma) q''_n, alpha_f q_n, alpha_f q'_n (formed once a step: each Newton
+        iterate's states then take four vector operations where they took seven)."""
+        sc = self.scheme
+        af, g, b = sc.alpha_f, sc.gamma, sc.beta
+        return s.q + h * s.qd, (0.5 - b) * s.qdd, (1.0 - g) * s.qdd, af * s.q, af * s.qd
+
+    def _states(self, s, a_n, a1, h, t_f, pre=None):
+        """(trial state at t + h, the alpha-level state at t_f) of the accelerations a1; ``pre`` the step's
+        :meth:`_predictor` (formed here if None).  The flexible vectors are the same operations in the
+        same order as the Newmark formulas written out (IEEE addition and multiplication commute), so
+        the same numbers, formed in place."""
         sc = self.scheme
         af, g, b = sc.alpha_f, sc.gamma, sc.beta
         nr = self.nr
         qdd1 = a1[nr:]
-        q1 = s.q + h * s.qd + h * h * ((0.5 - b) * s.qdd + b * qdd1)
-        qd1 = s.qd + h * ((1.0 - g) * s.qdd + g * qdd1)
+        P0, P1, P2, P3, P4 = self._predictor(s, h) if pre is None else pre
+        q1 = b * qdd1                   # q_n + h q'_n + h^2 ((1/2 - beta) q''_n + beta q''_1)
+        q1 += P1
+        q1 *= h * h
+        q1 += P0
+        qd1 = g * qdd1                  # q'_n + h ((1 - gamma) q''_n + gamma q''_1)
+        qd1 += P2
+        qd1 *= h
+        qd1 += s.qd
+        qm = (1 - af) * q1              # (1 - alpha_f) x_1 + alpha_f x_n
+        qm += P3
+        qdm = (1 - af) * qd1
+        qdm += P4
         t1 = s.t + h
         if nr:
             Rdd1, wd1 = a1[:3], a1[3:6]
@@ -360,14 +384,13 @@ class StructuralStepper:
             w1 = s.w + h * ((1.0 - g) * s.wd + g * wd1)
             Af = s.A @ rotvec_to_matrix((1.0 - af) * dth)
             mid = MechState(t_f, (1 - af) * R1 + af * s.R, (1 - af) * Rd1 + af * s.Rd, None, Af,
-                            (1 - af) * w1 + af * s.w, None, (1 - af) * q1 + af * s.q, (1 - af) * qd1 + af * s.qd, None)
+                            (1 - af) * w1 + af * s.w, None, qm, qdm, None)
             trial = MechState(t1, R1, Rd1, Rdd1.copy(), A1, w1, wd1.copy(), q1, qd1, qdd1.copy())
             trial.drive = None if s.drive is None else self.st.drive_array(t1)
         else:
             A1, w1, wd1 = self.profile(t1)
             Af, wf, wdf = self.profile(t_f)
-            mid = MechState(t_f, np.zeros(3), np.zeros(3), None, Af, wf, wdf,
-                            (1 - af) * q1 + af * s.q, (1 - af) * qd1 + af * s.qd, None)
+            mid = MechState(t_f, np.zeros(3), np.zeros(3), None, Af, wf, wdf, qm, qdm, None)
             trial = MechState(t1, np.zeros(3), np.zeros(3), np.zeros(3), A1, w1, wd1, q1, qd1, qdd1.copy())
             trial.drive = None if s.drive is None else self.st.drive_array(t1)
         return trial, mid

@@ -27,6 +27,8 @@ from ..kernels import multigrid as km
 
 #: how many recent vectors' directional products a plate keeps (q, q', a of an iteration)
 KEEP = 4
+#: the stride of the sample that a kept-vector lookup compares before the whole vector
+SAMPLE = 997
 
 
 class _Kept:
@@ -77,9 +79,12 @@ class PlateProducts:
         self._map.scatter(into, self._x)
 
     def _find(self, x):
-        """The kept slot of the vector x, or None."""
+        """The kept slot of the vector x, or None.  A slot's sample (every SAMPLE-th entry) is compared
+        first, so a slot of another vector costs ~nf / SAMPLE comparisons, and only a candidate the
+        whole vector."""
         for k in self._kept:
-            if k.host.shape == x.shape and np.array_equal(k.host, x):
+            if (k.host.shape == x.shape and np.array_equal(k.host[::SAMPLE], x[::SAMPLE])
+                    and np.array_equal(k.host, x)):
                 return k
         return None
 

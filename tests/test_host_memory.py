@@ -1,0 +1,45 @@
+"""host_memory.keep_freed_memory: glibc's malloc serves the large NumPy temporaries from the heap.
+
+Reference: glibc's malloc statistics (mallinfo2, malloc.h): ``hblkhd`` counts the bytes held in
+mmap'ed blocks.  Once the thresholds are set, an 8 MB array (a free-dof vector at 1e6 dofs) adds
+nothing there (it comes from the heap); before, glibc's default (mmap above 128 kB, raised at most
+to 32 MB by its dynamic rule) may take either path, so only the set state is checked."""
+import ctypes
+
+import numpy as np
+import pytest
+
+from thermoflex_warp import host_memory
+
+
+class _MallInfo2(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_size_t) for name in
+                ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks",
+                 "keepcost")]
+
+
+def _mmapped_bytes():
+    try:
+        f = ctypes.CDLL("libc.so.6").mallinfo2
+    except (OSError, AttributeError):
+        pytest.skip("no glibc mallinfo2 here")
+    f.restype = _MallInfo2
+    return f().hblkhd
+
+
+def test_large_temporaries_come_from_the_heap(monkeypatch):
+    monkeypatch.setattr(host_memory, "_state", None)
+    if not host_memory.keep_freed_memory():
+        pytest.skip("not glibc")
+    assert host_memory.keep_freed_memory() is True                 # idempotent
+    before = _mmapped_bytes()
+    x = np.ones(1_000_000)                                         # 8 MB
+    assert _mmapped_bytes() - before < x.nbytes
+    del x
+
+
+def test_opt_out_by_environment(monkeypatch):
+    monkeypatch.setattr(host_memory, "_state", None)
+    monkeypatch.setenv("THERMOFLEX_MALLOC", "default")
+    assert host_memory.keep_freed_memory() is False
+    monkeypatch.setattr(host_memory, "_state", None)
