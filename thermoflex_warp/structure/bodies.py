@@ -294,14 +294,14 @@ class ReducedPlate(FlexiblePlate):
         basis = np.zeros((self.nf, fe.n))
         basis[:, fe.free] = self.Phi.T
         self._basis = wp.array(basis, dtype=wp.float64, device=dev)
-        self._partial = wp.zeros((self.nf, int(min(1024, fe.n))), dtype=wp.float64, device=dev)
-        self._y = wp.zeros(self.nf, dtype=wp.float64, device=dev)
+        from ..kernels import reduced as kr
+        self._projector = kr.Projector(self.nf, fe.n, dev)
         self._q = wp.zeros(self.nf, dtype=wp.float64, device=dev)
 
     def project_device(self, f_full) -> np.ndarray:
         """Phi^T f for a device full-mesh load vector (only the N modal loads cross to the host)."""
         from ..kernels import reduced as kr
-        return kr.project(self._basis, f_full, self._partial, self._y, self.fe.device).numpy().copy()
+        return self._projector(self._basis, f_full).numpy().copy()
 
     def slopes_device(self, q, out):
         """(w, w_x, w_y, w_xy) per node of the modal coordinates q into the device array out (n_nodes, 4)."""

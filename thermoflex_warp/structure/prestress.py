@@ -175,8 +175,7 @@ class ReducedThermalPrestress:
         self.offsets = [float(stack.T_ref * stack.uniform[a]) for a in self.fields]
         dev = fe.device
         self._H = H_dev or [wp.array(Hk, dtype=wp.float64, device=dev) for Hk in H]     # built there: kept
-        self._partial = wp.zeros((H.shape[1], int(min(1024, H.shape[2]))), dtype=wp.float64, device=dev)
-        self._y = wp.zeros(H.shape[1], dtype=wp.float64, device=dev)
+        self._projector = kr.Projector(H.shape[1], H.shape[2], dev)
 
     def _build(self, stiffening, mp):
         """(H, its device arrays or None): on the device where the stiffening sends its many-column
@@ -241,8 +240,7 @@ class ReducedThermalPrestress:
         for Hk, Hdev, a, off in zip(self.H, self._H, self.fields, self.offsets):
             if isinstance(T, wp.array):
                 Ta = T if a == 0 else T[a:]
-                y += kr.project(Hdev, Ta, self._partial, self._y, self.fe.device, offset=off,
-                                x_stride=self.nf).numpy()
+                y += self._projector(Hdev, Ta, offset=off, x_stride=self.nf).numpy()
             else:
                 y += Hk @ (np.asarray(T)[a::self.nf] - off)
         return self._unpack(y)
