@@ -154,18 +154,27 @@ def abs_blocks(values):
 
 
 @wp.kernel
-def block_dots_kernel(V: wp.array2d(dtype=vec6d), w: wp.array(dtype=vec6d), chunk: int,
+def block_dots_kernel(V: wp.array2d(dtype=vec6d), w: wp.array(dtype=vec6d), stride: int,
                       out: wp.array2d(dtype=wp.float64)):
-    """out[i, b] = sum over nodes t of chunk b of V[i, t] . w[t]: partial inner products of the rows
-    of V with w (summed on the host in a fixed order: deterministic, no atomics)."""
+    """out[i, b] = sum over the nodes t = b, b + P, b + 2P, ... (P = stride) of V[i, t] . w[t]: partial
+    inner products of the rows of V with w, consecutive threads on consecutive nodes (coalesced; summed
+    in a fixed order: deterministic, no atomics)."""
     i, b = wp.tid()
     n = w.shape[0]
-    lo = b * chunk
-    hi = wp.min(lo + chunk, n)
     s = wp.float64(0.0)
-    for t in range(lo, hi):
+    for t in range(b, n, stride):
         s += wp.dot(V[i, t], w[t])
     out[i, b] = s
+
+
+@wp.kernel
+def row_sums_kernel(parts: wp.array2d(dtype=wp.float64), out: wp.array2d(dtype=wp.float64)):
+    """out[i, j] = sum_k parts[i, j + k Q], Q = out.shape[1] (the second pass of row_dots)."""
+    i, j = wp.tid()
+    s = wp.float64(0.0)
+    for c in range(j, parts.shape[1], out.shape[1]):
+        s += parts[i, c]
+    out[i, j] = s
 
 
 @wp.kernel
@@ -179,15 +188,26 @@ def subtract_rows_kernel(V: wp.array2d(dtype=vec6d), h: wp.array(dtype=wp.float6
     w[t] = acc
 
 
-#: nodes a thread sums in block_dots
-DOT_CHUNK = 256
+#: nodes per partial sum of row_dots (about: the partial sums are DOT_PARTS at most a row), and the
+#: second pass's sums a row
+DOT_CHUNK, DOT_PARTS, DOT_SECOND = 64, 4096, 32
+
+
+def dot_parts(n):
+    """(partials, second-pass sums) a row of row_dots for vectors of n nodes."""
+    p = max(1, min(DOT_PARTS, (n + DOT_CHUNK - 1) // DOT_CHUNK))
+    return p, min(DOT_SECOND, p)
 
 
 def row_dots(V, k, w, out):
-    """(k,) host array: the inner products of V[0..k-1] with w (``out`` a (>= k, nblocks) work array)."""
-    nb = out.shape[1]
-    wp.launch(block_dots_kernel, dim=(k, nb), inputs=[V, w, DOT_CHUNK, out], device=w.device)
-    return out.numpy()[:k].sum(axis=1)
+    """(k,) host array: the inner products of V[0..k-1] with w (``out`` a pair of (>= k, dot_parts(n))
+    work arrays).  Two device passes in a fixed order, then k x DOT_SECOND sums cross to the host (the
+    former one pass of 256 consecutive nodes a thread read a warp's nodes 12 kB apart: 0.47 ms a call
+    at 580x290 on an H100, 47 ms of a full-model step)."""
+    parts, second = out
+    wp.launch(block_dots_kernel, dim=(k, parts.shape[1]), inputs=[V, w, parts.shape[1], parts], device=w.device)
+    wp.launch(row_sums_kernel, dim=(k, second.shape[1]), inputs=[parts, second], device=w.device)
+    return second.numpy()[:k].sum(axis=1)
 
 
 def subtract_rows(V, h, k, w):

@@ -55,22 +55,33 @@ def newton_values_kernel(
 def update_change_kernel(
     V1: wp.array(dtype=wp.float64), dV: wp.array(dtype=wp.float64), scale: wp.array(dtype=wp.float64),
     coef: wp.array(dtype=wp.float64), change: wp.array(dtype=wp.float64), bad: wp.array(dtype=wp.int32),
+    stride: int,
 ):
-    """V1 += dV and change = max |scale gamma dt dV| (max is order-independent: deterministic)."""
-    i = wp.tid()
+    """V1 += dV and change = max |scale gamma dt dV| (max is order-independent: deterministic).  Launched
+    on P = :func:`max_threads` (n) threads (``stride``), thread t taking the entries t, t + P, ...: one
+    atomic a thread instead of one an entry (on one address they serialise)."""
+    t = wp.tid()
     factor = coef[5]
-    V1[i] = V1[i] + dV[i]
-    c = wp.abs(scale[i] * factor * dV[i])
-    if wp.isfinite(c):
-        wp.atomic_max(change, 0, c)
-    else:
-        bad[0] = 1
+    m = wp.float64(0.0)
+    for i in range(t, V1.shape[0], stride):
+        V1[i] = V1[i] + dV[i]
+        c = wp.abs(scale[i] * factor * dV[i])
+        if wp.isfinite(c):
+            m = wp.max(m, c)
+        else:
+            bad[0] = 1
+    wp.atomic_max(change, 0, m)
 
 
 @wp.kernel
-def abs_max_kernel(x: wp.array(dtype=wp.float64), scale: wp.array(dtype=wp.float64), out: wp.array(dtype=wp.float64)):
-    i = wp.tid()
-    wp.atomic_max(out, 0, wp.abs(scale[i] * x[i]))
+def abs_max_kernel(x: wp.array(dtype=wp.float64), scale: wp.array(dtype=wp.float64), out: wp.array(dtype=wp.float64),
+                   stride: int):
+    """out[0] = max(out[0], max |scale x|), on max_threads(n) threads (as update_change_kernel)."""
+    t = wp.tid()
+    m = wp.float64(0.0)
+    for i in range(t, x.shape[0], stride):
+        m = wp.max(m, wp.abs(scale[i] * x[i]))
+    wp.atomic_max(out, 0, m)
 
 
 @wp.kernel
@@ -84,19 +95,33 @@ def status_kernel(change: wp.array(dtype=wp.float64), bad: wp.array(dtype=wp.int
 
 @wp.kernel
 def pass_change_kernel(T1: wp.array(dtype=wp.float64), T0: wp.array(dtype=wp.float64),
-                       scale: wp.array(dtype=wp.float64), out: wp.array(dtype=wp.float64)):
+                       scale: wp.array(dtype=wp.float64), out: wp.array(dtype=wp.float64), stride: int):
     """out[0] = max |scale (T1 - T0)|, out[1] = max |scale T1| (a non-finite value counts as +inf:
-    the caller, thermal_krylov.pass_change, turns that into NaN, which fails every test)."""
-    i = wp.tid()
-    d = wp.abs(scale[i] * (T1[i] - T0[i]))
-    a = wp.abs(scale[i] * T1[i])
+    the caller, thermal_krylov.pass_change, turns that into NaN, which fails every test); on
+    max_threads(n) threads (as update_change_kernel)."""
+    t = wp.tid()
     inf = wp.float64(wp.inf)
-    if not wp.isfinite(d):
-        d = inf
-    if not wp.isfinite(a):
-        a = inf
-    wp.atomic_max(out, 0, d)
-    wp.atomic_max(out, 1, a)
+    md = wp.float64(0.0)
+    ma = wp.float64(0.0)
+    for i in range(t, T1.shape[0], stride):
+        d = wp.abs(scale[i] * (T1[i] - T0[i]))
+        a = wp.abs(scale[i] * T1[i])
+        if not wp.isfinite(d):
+            d = inf
+        if not wp.isfinite(a):
+            a = inf
+        md = wp.max(md, d)
+        ma = wp.max(ma, a)
+    wp.atomic_max(out, 0, md)
+    wp.atomic_max(out, 1, ma)
+
+
+#: threads of the max reductions (update_change_kernel, abs_max_kernel, pass_change_kernel)
+MAX_THREADS = 16384
+
+
+def max_threads(n: int) -> int:
+    return int(max(1, min(n, MAX_THREADS)))
 
 
 @wp.kernel

@@ -36,3 +36,21 @@ def test_partial_columns_fill_the_threads():
     assert kr.partial_columns(210, 169_071) == kr.THREADS // 210
     assert kr.partial_columns(1000, 10 ** 6) == 1024
     assert kr.partial_columns(20, 4000) == 500 and kr.partial_columns(3, 5) == 5
+
+
+@pytest.mark.parametrize("n", [7, 1000, 200_003])
+def test_gmres_row_dots_equal_numpy(device, n):
+    """kernels/multigrid.row_dots (GMRES's Gram-Schmidt inner products: strided partial sums, a second
+    device pass, the last sums on the host) against NumPy: within 2 (6 n) eps sum |v w| (the same bound,
+    6 n products a row)."""
+    from thermoflex_warp.kernels import multigrid as km
+    rng = np.random.default_rng(n)
+    V, w = rng.standard_normal((4, n, 6)), rng.standard_normal((n, 6))
+    Vd = wp.array(V, dtype=km.vec6d, device=device)
+    wd = wp.array(w, dtype=km.vec6d, device=device)
+    out = tuple(wp.zeros((4, c), dtype=wp.float64, device=device) for c in km.dot_parts(n))
+    for k in (1, 3):
+        got = km.row_dots(Vd, k, wd, out)
+        ref = np.einsum("ind,nd->i", V[:k], w)
+        bound = 2 * 6 * n * EPS * np.einsum("ind,nd->i", np.abs(V[:k]), np.abs(w))
+        assert got.shape == (k,) and np.all(np.abs(got - ref) <= bound)

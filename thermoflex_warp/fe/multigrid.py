@@ -506,7 +506,7 @@ def gmres(A: wps.BsrMatrix, b, x, M, rtol=1e-10, restart=30, maxiter=1000):
     V = [Vb[i] for i in range(m + 1)]
     Z = [wp.zeros_like(b) for _ in range(m)]
     r = wp.zeros_like(b)
-    parts = wp.zeros((m + 1, (n + km.DOT_CHUNK - 1) // km.DOT_CHUNK), dtype=wp.float64, device=b.device)
+    parts = tuple(wp.zeros((m + 1, c), dtype=wp.float64, device=b.device) for c in km.dot_parts(n))
     hd = wp.zeros(m + 1, dtype=wp.float64, device=b.device)
     its = 0
     while True:

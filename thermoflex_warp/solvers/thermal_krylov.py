@@ -191,7 +191,8 @@ class KrylovLinear:
         self.cg_total = 0
         if T is not self._ref[0]:           # a later pass of the same step: the same T_n, the same ref
             self.change.zero_()
-            wp.launch(kv.abs_max_kernel, dim=self.n, inputs=[self.T_n, self.scale, self.change], device=self.device)
+            P = kv.max_threads(self.n)
+            wp.launch(kv.abs_max_kernel, dim=P, inputs=[self.T_n, self.scale, self.change, P], device=self.device)
             self._ref = (T, max(float(self.change.numpy()[0]), 1.0))
         return self._ref[1]
 
@@ -218,8 +219,9 @@ class KrylovLinear:
             self.dV.zero_()
             self._cg_it, _, _ = self.cg()
             self.change.zero_()
-            wp.launch(kv.update_change_kernel, dim=n,
-                      inputs=[self.V1, self.dV, self.scale, self.coef, self.change, self.bad], device=dev)
+            P = kv.max_threads(n)
+            wp.launch(kv.update_change_kernel, dim=P,
+                      inputs=[self.V1, self.dV, self.scale, self.coef, self.change, self.bad, P], device=dev)
             if isinstance(self._cg_it, wp.array):       # the device loop's count: read with the rest
                 wp.launch(kv.status_kernel, dim=1, inputs=[self.change, self.bad, self._cg_it, self.status], device=dev)
 
@@ -306,7 +308,8 @@ class KrylovLinear:
     def pass_change(self, T1, T0):
         """(max |scale (T1 - T0)|, max |scale T1|) [K] of two device dof vectors, one host read."""
         self._pass.zero_()
-        wp.launch(kv.pass_change_kernel, dim=self.n, inputs=[T1, T0, self.scale, self._pass], device=self.device)
+        P = kv.max_threads(self.n)
+        wp.launch(kv.pass_change_kernel, dim=P, inputs=[T1, T0, self.scale, self._pass, P], device=self.device)
         d, a = (float(v) for v in self._pass.numpy())
         if not (np.isfinite(d) and np.isfinite(a)):      # a non-finite field (the kernel's +inf): NaN, which
             return np.nan, np.nan                        # fails every comparison, as the host test's would
