@@ -116,6 +116,18 @@ def membrane_blocks_kernel(values: wp.array(dtype=mat66d), out: wp.array(dtype=m
     out[b] = mat22d(v[4, 4], v[4, 5], v[5, 4], v[5, 5])
 
 
+# The generic kernels' overloads for both node types, declared at import: Warp then builds them with
+# the module, so a first vec2d launch does not rebuild and reload the module mid-run (or mid-capture).
+for _v in (vec6d, vec2d):
+    _a = wp.array(dtype=_v)
+    wp.overload(axpy_kernel, {"x": _a, "y": _a})
+    wp.overload(xpby_kernel, {"x": _a, "y": _a})
+    wp.overload(lincomb_kernel, {"a": _a, "y": _a, "z": _a})
+    wp.overload(scale_kernel, {"x": _a})
+for _m in (mat66d, mat22d):
+    wp.overload(gather_blocks_kernel, {"values": wp.array(dtype=_m), "out": wp.array(dtype=_m)})
+
+
 def membrane_blocks(values, out):
     wp.launch(membrane_blocks_kernel, dim=values.shape[0], inputs=[values, out], device=values.device)
     return out

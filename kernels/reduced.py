@@ -53,8 +53,9 @@ THREADS, SECOND = 1 << 18, 32
 
 
 def partial_columns(rows: int, n: int) -> int:
-    """P, the first pass's partial sums a row, for ``rows`` rows of length ``n``: about THREADS / rows
-    (at least 1024, at most n / 8, and at least 1)."""
+    """P, the first pass's partial sums a row, for ``rows`` rows of length ``n``: THREADS / rows, raised
+    to 1024 where that is fewer, then capped at n / 8 (short rows: at least 8 entries a partial sum)
+    and at least 1."""
     return int(max(1, min(max(1024, THREADS // max(rows, 1)), n // 8 if n >= 8 else n)))
 
 

@@ -2,8 +2,9 @@
 
 Reference: glibc's malloc statistics (mallinfo2, malloc.h): ``hblkhd`` counts the bytes held in
 mmap'ed blocks.  Once the thresholds are set, an 8 MB array (a free-dof vector at 1e6 dofs) adds
-nothing there (it comes from the heap); before, glibc's default (mmap above 128 kB, raised at most
-to 32 MB by its dynamic rule) may take either path, so only the set state is checked."""
+nothing there (it comes from the heap).  The test takes 40 MB: glibc's default (mmap above 128 kB, the
+threshold raised by its dynamic rule at most to 32 MB) always maps a block that large, so a setting
+that did not take would fail it (checked: without the setting the 40 MB are mmap'ed)."""
 import ctypes
 
 import numpy as np
@@ -33,8 +34,8 @@ def test_large_temporaries_come_from_the_heap(monkeypatch):
         pytest.skip("not glibc")
     assert host_memory.keep_freed_memory() is True                 # idempotent
     before = _mmapped_bytes()
-    x = np.ones(1_000_000)                                         # 8 MB
-    assert _mmapped_bytes() - before < x.nbytes
+    x = np.ones(5_000_000)           # 40 MB: above glibc's 32 MB ceiling of its dynamic threshold, so
+    assert _mmapped_bytes() - before < x.nbytes       # default malloc would always mmap it
     del x
 
 

@@ -123,7 +123,7 @@ def test_membrane_multigrid_solves_equal_superlu():
 
 def _membrane_solves_equal(krylov, rtol):
     stf = krylov.structure.stiff[0]
-    assert stf.multigrid is not None
+    assert stf.membrane_mg is not None and stf.membrane_mg.nd == 2
     Kmm = stf.body.K[stf.mem][:, stf.mem].toarray()
     ev = np.linalg.eigvalsh(Kmm)
     kappa = ev[-1] / ev[0]
@@ -135,7 +135,7 @@ def _membrane_solves_equal(krylov, rtol):
     for F in loads:
         u_ref = stf.lu.solve(F)
         u = stf.solve_membrane(F)
-        assert stf.multigrid is not None and stf.membrane_iterations > 1
+        assert stf.membrane_mg is not None and stf.membrane_iterations > 1
         assert np.linalg.norm(u - u_ref) <= 10 * kappa * rtol * np.linalg.norm(u_ref)
 
 

@@ -48,7 +48,7 @@ def flat_view(v: wp.array) -> wp.array:
 
 class FreeMap:
     """A plate's free-dof <-> nodal maps on its device: a host free-dof vector crosses as its nf entries
-    and a kernel scatters it into a vec6d nodal vector (zero elsewhere); a kernel gathers a nodal
+    and a kernel scatters it into a nodal vector (vec6d; vec2d with nd = 2; zero elsewhere); a kernel gathers a nodal
     vector's free entries, which cross back.  No host full-length vector nor fancy indexing (which
     took ~10 ms a round trip at 1e6 dofs on the host).  ``nd``: dofs a node of the nodal vectors (6; 2
     for the membrane multigrid's vec2d, ``free`` then in its numbering, fe/multigrid_membrane.py)."""

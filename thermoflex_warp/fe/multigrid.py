@@ -12,7 +12,8 @@ one and the element integrals are exact, ``P^T K_fine P`` is the coarse grid's o
 On non-nested grids the same evaluation at the fine nodes is the prolongation (not exact there).
 
 Operators on the device: warp.sparse BSR matrices of 6 x 6 nodal blocks (w, w_x, w_y, w_xy,
-u, v), vectors of ``vec6d`` per node.  The root supports are kept in the 6 x 6 block structure
+u, v), vectors of ``vec6d`` per node (a subclass with other dofs a node, ``nd``, takes nd x nd blocks
+and its own vectors: the membrane multigrid of fe/multigrid_membrane.py, 2 x 2).  The root supports are kept in the 6 x 6 block structure
 by the identity trick: a fixed dof's row and column are zeroed and its diagonal set to 1 (the
 free-dof block of that matrix is K_ff; a right-hand side that is zero at the fixed dofs keeps
 the solution there zero); P has its fixed rows (fine) and columns (coarse) zeroed.  Coarse
@@ -224,7 +225,7 @@ class Multigrid:
     ``K`` the full-dof stiffness (host CSR, PlateFE.K) of ``mesh``; ``root_inplane`` the
     PlateFE support rule.  ``smoother`` "chebyshev" (degree ``steps``, on [lam_max / ratio,
     1.1 lam_max] of D^-1 A) or "jacobi" (``steps`` damped block-Jacobi sweeps, weight
-    ``omega / lam_max``), the same before and after the coarse correction; D the 6 x 6 nodal
+    ``omega / lam_max``), the same before and after the coarse correction; D the nd x nd nodal
     blocks (``block=False``: the scalar diagonal, for comparison).  ``odd``: the grid ladder's
     rule for odd element counts (:func:`mesh_ladder`; "coarsen" takes the non-nested grids).
     A subclass with other dofs a node sets :attr:`nd` and its masks and prolongations
@@ -313,7 +314,7 @@ class Multigrid:
 
     def linear_operator(self):
         """The cycle as a warp.optim.linear LinearOperator (for ``warp.optim.linear.cg(A, b, x,
-        M=...)`` on vec6d arrays, A = ``self.levels[0].A``): z = alpha M^-1 x + beta y.  Not
+        M=...)`` on the nodal vector arrays (VEC[nd]), A = ``self.levels[0].A``): z = alpha M^-1 x + beta y.  Not
         graph-capturable when the coarsest solve is the host one."""
         from warp.optim.linear import LinearOperator
         L = self.levels[0]
@@ -373,7 +374,7 @@ class Multigrid:
         self.smooth(L, b, x)
 
     def apply(self, r, z):
-        """z = M^-1 r: one cycle on the finest grid (r, z vec6d arrays of its nodes).  On CUDA with the
+        """z = M^-1 r: one cycle on the finest grid (r, z nodal vector arrays, VEC[nd], of its nodes).  On CUDA with the
         dense coarsest inverse the cycle is one CUDA graph (captured on first use, replayed between
         a copy in and a copy out): its ~10 launches a level cost the Python launch overhead once."""
         L = self.levels[0]

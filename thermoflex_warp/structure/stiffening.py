@@ -54,9 +54,6 @@ def membrane_multigrid(fe, nd=2):
         return copy.copy(hierarchy).set_operator(membrane_operator(K))
 
 
-#: PlateStiffening's many-column hierarchy before its first use
-_UNBUILT = object()
-
 
 class PlateStiffening:
     """Unit-load geometric stiffness matrices of one plate (free dofs).  ``device_solve``: the membrane
@@ -71,7 +68,9 @@ class PlateStiffening:
     _mem_map = None
     #: the 2 x 2 membrane multigrid of the single solves (None: SuperLU)
     membrane_mg = None
+    #: the 6 x 6 hierarchy of the many-column solves, and whether it is still to be built (on first use)
     _mg6 = None
+    _mg6_pending = False
 
     def __init__(self, body: FlexiblePlate, device_solve=False):
         fe = body.fe
@@ -81,7 +80,7 @@ class PlateStiffening:
         self._lu = None
         #: the device V-cycle of the single membrane solves (membrane_multigrid), None: SuperLU
         self.membrane_mg = membrane_multigrid(fe) if device_solve else None
-        self._mg6 = None if self.membrane_mg is None else _UNBUILT
+        self._mg6_pending = self.membrane_mg is not None
         loads = []
         for k in range(3):                              # frame acceleration a_P = e_k
             loads.append(-body.Sbar[k])
@@ -106,14 +105,17 @@ class PlateStiffening:
     def multigrid(self):
         """The 6 x 6 membrane multigrid (:func:`membrane_multigrid` with nd = 6) of the many-column solves
         (:meth:`solve_membrane_columns`, structure/prestress_device.py), built on first use; None where
-        the membrane solves are SuperLU's.  Setting it to None sends every membrane solve to SuperLU."""
-        if self._mg6 is _UNBUILT:
+        the membrane solves are SuperLU's.  Setting it to None sends every membrane solve to SuperLU,
+        the single ones too (after a failed MG solve, as before the two hierarchies); setting a hierarchy
+        sets this one only."""
+        if self._mg6_pending:
+            self._mg6_pending = False
             self._mg6 = membrane_multigrid(self.body.fe, nd=6)
         return self._mg6
 
     @multigrid.setter
     def multigrid(self, value):
-        self._mg6 = value
+        self._mg6, self._mg6_pending = value, False
         if value is None:
             self.membrane_mg = None
 
@@ -150,9 +152,11 @@ class PlateStiffening:
 
     def columns_on_device(self) -> bool:
         """True where many membrane solves go to the device (:data:`COLUMNS_ON_DEVICE`, a multigrid)."""
-        if self.multigrid is None or COLUMNS_ON_DEVICE == "never":
+        if self.membrane_mg is None or COLUMNS_ON_DEVICE == "never":
             return False
-        return COLUMNS_ON_DEVICE == "always" or wp.get_device(self.body.fe.device).is_cuda
+        if not (COLUMNS_ON_DEVICE == "always" or wp.get_device(self.body.fe.device).is_cuda):
+            return False                      # the policy says no: the 6 x 6 hierarchy is not built for it
+        return self.multigrid is not None
 
     def solve_membrane_columns(self, G):
         """K_mm Z = G for a host block G (n_mem, c): all columns by one block MG-PCG (fe/multigrid_block.py)
