@@ -44,3 +44,17 @@ def test_opt_out_by_environment(monkeypatch):
     monkeypatch.setenv("THERMOFLEX_MALLOC", "default")
     assert host_memory.keep_freed_memory() is False
     monkeypatch.setattr(host_memory, "_state", None)
+
+
+def test_host_copy_is_not_changed_by_a_later_device_write(device):
+    """warp_setup.host_copy: the values at the call, in a host array that a later write to the device
+    array leaves alone (on the CPU device ``numpy()`` is a view, so it copies; on CUDA the download is
+    already its own buffer)."""
+    import warp as wp
+    from thermoflex_warp.warp_setup import host_copy
+    a = wp.array(np.arange(6.0), dtype=wp.float64, device=device)
+    h = host_copy(a)
+    a.fill_(-1.0)
+    assert np.array_equal(h, np.arange(6.0)) and np.all(a.numpy() == -1.0)
+    if wp.get_device(device).is_cpu:          # the case the copy is for: the view would have changed
+        assert np.all(a.numpy() == -1.0) and np.shares_memory(a.numpy(), a.numpy())

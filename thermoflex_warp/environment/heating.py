@@ -23,6 +23,7 @@ from ..constants import ALBEDO_MODELS, COUPLING_MODELS, FACE_FLUX_NAMES
 from ..kernels import heating as kh
 from ..fe.mesh import PlateMesh
 from ..timing import timed
+from ..warp_setup import host_copy
 
 
 
@@ -118,4 +119,4 @@ class PlateHeating:
         if shading is not None:
             self.shadow.shade_points(self.shadow_index, self, params, slopes, flux=self._pout,
                                      solar=shading[0], earth_samples=shading[1])
-        return self._pout.numpy().copy()
+        return host_copy(self._pout)

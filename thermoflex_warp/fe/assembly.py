@@ -9,6 +9,7 @@ import warp as wp
 
 from ..kernels import assembly as kasm
 from ..timing import timed
+from ..warp_setup import host_copy
 
 
 def _gather_map(target: np.ndarray, n_out: int):
@@ -171,14 +172,14 @@ class FixedPattern:
     def matrix(self, elem_values: wp.array) -> sp.csr_matrix:
         """SciPy CSR matrix on the host from element matrices (device array)."""
         with timed("assembly"):
-            data = self.matrix_values(elem_values).numpy().copy()
+            data = host_copy(self.matrix_values(elem_values))
         # copies of the pattern: SciPy may edit a matrix's index arrays in place (eliminate_zeros, sort)
         return sp.csr_matrix((data, self.indices.copy(), self.indptr.copy()), shape=(self.n_dofs, self.n_dofs))
 
     def vector(self, elem_values: wp.array) -> np.ndarray:
         """Assembled dof vector on the host from element vectors (ne*nd values)."""
         with timed("assembly"):
-            return self.vector_values(elem_values).numpy().copy()
+            return host_copy(self.vector_values(elem_values))
 
     def reference_matrix(self, elem_values: np.ndarray) -> sp.csr_matrix:
         """Straightforward SciPy COO assembly (for checks): duplicates summed by SciPy."""

@@ -27,6 +27,7 @@ from .mesh import DOF_DIRECTION
 from ..kernels import blocks as kb
 from ..kernels import multigrid as km
 from ..rotations import skew, skew_square
+from ..warp_setup import host_copy
 
 #: the coarsest grid of a structural hierarchy: coarsen while a grid has more nodes (8x4 -> 4x2)
 COARSEST_NODES = 20
@@ -81,7 +82,7 @@ class FreeMap:
 
     def from_nodal(self, y) -> np.ndarray:
         """The free-dof entries (host) of the device nodal vector y."""
-        return self.gather(y, 0, self._row).numpy()[0].copy()
+        return host_copy(self.gather(y, 0, self._row))[0]
 
 
 def plate_ineligible(fe) -> str | None:

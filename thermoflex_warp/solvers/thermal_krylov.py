@@ -39,6 +39,7 @@ import warp.sparse as wps
 
 from ..kernels import vector as kv
 from ..timing import timed
+from ..warp_setup import host_copy
 from .integrator import non_finite_residual
 
 #: capture the Newton iteration as one CUDA graph where the device supports conditional nodes
@@ -292,7 +293,7 @@ class KrylovLinear:
             return T1, V1
         if T1 is not self.T_res or V1 is not self.V_res:
             raise RuntimeError("to_host takes the last result's device arrays")
-        T1h, V1h = self.T_res.numpy().copy(), self.V_res.numpy().copy()
+        T1h, V1h = host_copy(self.T_res), host_copy(self.V_res)
         # a next step from this result finds it on the device (matched by identity), so the
         # arrays are read-only: an edit must make a new array (state.T = state.T + dT), which is
         # then uploaded, instead of being silently ignored

@@ -24,6 +24,7 @@ import warp.sparse as wps
 from ..fe.device_matrices import FreeMap
 from ..kernels import body_terms as kt
 from ..kernels import multigrid as km
+from ..warp_setup import host_copy
 
 #: how many recent vectors' directional products a plate keeps (q, q', a of an iteration)
 KEEP = 4
@@ -115,12 +116,12 @@ class PlateProducts:
 
     def directional(self, x) -> np.ndarray:
         """(3, nf): P_j = Ms (mask_j x) on the free rows, so that S_ij x = mask_i P_j (a host copy)."""
-        return self._product(x).P.numpy().copy()
+        return host_copy(self._product(x).P)
 
     def weighted(self, x, W) -> np.ndarray:
         """sum_ij W_ij S_ij x = sum_j W[d, j] P_j(x) on each free dof of direction d (nf,)."""
         kt.weighted(self._dirs, self._product(x).P, np.asarray(W, dtype=float), self._vec)
-        return self._vec.numpy()[0].copy()
+        return host_copy(self._vec)[0]
 
     def mass(self, x) -> np.ndarray:
         """M x = sum_j mask_j P_j(x)."""
@@ -130,7 +131,7 @@ class PlateProducts:
         """K x (free dofs)."""
         self._upload(x, self._xf)
         wps.bsr_mv(self.K, self._x, self._y, alpha=1.0, beta=0.0)
-        return self._map.gather(self._y, 0, self._xf).numpy()[0].copy()
+        return host_copy(self._map.gather(self._y, 0, self._xf))[0]
 
     # ------------------------------------------------------------------ B(q) and its consumers
     def base(self, rP):
@@ -183,13 +184,13 @@ class DirectionalB:
         """sum_ij W_ij B_ij, shape (nf,)."""
         pr = self.products
         kt.weighted(pr._dirs, self.b, np.asarray(W, dtype=float), pr._vec)
-        return pr._vec.numpy()[0].copy()
+        return host_copy(pr._vec)[0]
 
     def curl(self, C=None) -> np.ndarray:
         """(3, nf): row a = sum_bc eps_abc B_cb, turned by C (plate -> hub axes) where given."""
         pr = self.products
         kt.curl(pr._dirs, self.b, np.eye(3) if C is None else np.asarray(C, dtype=float), pr._mat)
-        return pr._mat.numpy().copy()
+        return host_copy(pr._mat)
 
     def moments(self, x) -> np.ndarray:
         """(3, 3): G_ij = sum_k B_ij[k] x_k."""

@@ -254,7 +254,9 @@ class Structure:
         Mrr[:3, 3:] = -A @ St
         Mrr[3:, :3] = St @ A.T
         Mrr[3:, 3:] = I
-        Mrf = np.vstack([A @ Sb, Mwf])
+        Mrf = np.empty((6, Sb.shape[1]))         # [A Sb; Mwf], formed in place (no temporary, no vstack copy)
+        np.matmul(A, Sb, out=Mrf[:3])
+        Mrf[3:] = Mwf
         return Mrr, Mrf
 
     def mass_matrix(self, A, q):
