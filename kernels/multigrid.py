@@ -6,6 +6,8 @@ from typing import Any
 
 import warp as wp
 
+from .reduced import reduce_partial_kernel     # the strided row sums of row_dots' second pass
+
 wp.set_module_options({"enable_backward": False})
 
 #: 6 x 6 nodal block and 6-vector of the structural dofs
@@ -180,16 +182,6 @@ def block_dots_kernel(V: wp.array2d(dtype=vec6d), w: wp.array(dtype=vec6d), stri
 
 
 @wp.kernel
-def row_sums_kernel(parts: wp.array2d(dtype=wp.float64), out: wp.array2d(dtype=wp.float64)):
-    """out[i, j] = sum_k parts[i, j + k Q], Q = out.shape[1] (the second pass of row_dots)."""
-    i, j = wp.tid()
-    s = wp.float64(0.0)
-    for c in range(j, parts.shape[1], out.shape[1]):
-        s += parts[i, c]
-    out[i, j] = s
-
-
-@wp.kernel
 def subtract_rows_kernel(V: wp.array2d(dtype=vec6d), h: wp.array(dtype=wp.float64), k: int,
                          w: wp.array(dtype=vec6d)):
     """w -= sum_{i < k} h[i] V[i]."""
@@ -218,7 +210,7 @@ def row_dots(V, k, w, out):
     at 580x290 on an H100, 47 ms of a full-model step)."""
     parts, second = out
     wp.launch(block_dots_kernel, dim=(k, parts.shape[1]), inputs=[V, w, parts.shape[1], parts], device=w.device)
-    wp.launch(row_sums_kernel, dim=(k, second.shape[1]), inputs=[parts, second], device=w.device)
+    wp.launch(reduce_partial_kernel, dim=(k, second.shape[1]), inputs=[parts, second], device=w.device)
     return second.numpy()[:k].sum(axis=1)
 
 
