@@ -12,13 +12,13 @@ stdout.
 import argparse
 import copy
 import json
-import time
 
 import numpy as np
 import warp as wp
 import warp.sparse as wps
 
 from thermoflex_warp import load_case
+from thermoflex_warp.bench import _median_time
 from thermoflex_warp.fe import multigrid as mg
 from thermoflex_warp.fe.device_matrices import ODD, PlateOperators
 from thermoflex_warp.fe.mesh import PlateMesh
@@ -27,19 +27,13 @@ from thermoflex_warp.fe.plate import PlateFE
 
 
 def _time(fn, device, repeat=20):
+    """The median of ``repeat`` synchronised calls (thermoflex bench's timer) after one untimed call."""
     fn()
     wp.synchronize_device(device)
-    out = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        wp.synchronize_device(device)
-        out.append(time.perf_counter() - t0)
-    return float(np.median(out))
+    return _median_time(fn, device, repeat)
 
 
 def measure(M, A, b, device):
-    L = M.levels[0]
     x, z = wp.zeros_like(b), wp.zeros_like(b)
     row = {"grids": M.grids, "nd": M.nd,
            "mv_s": _time(lambda: wps.bsr_mv(A, b, z, alpha=1.0, beta=0.0), device),
@@ -50,7 +44,6 @@ def measure(M, A, b, device):
         row["iterations"] = mg.pcg(A, b, x, M, 1e-12, 1000)[0]
     row["pcg_s"] = _time(solve, device, repeat=5)
     row["per_iteration_s"] = row["pcg_s"] / max(row["iterations"], 1)
-    del L
     return row
 
 

@@ -39,8 +39,7 @@ import warp as wp
 import warp.sparse as wps
 
 from . import linalg
-from .prolongation import (_locate_1d, hermite_prolongation_1d, linear_prolongation_1d,  # noqa: F401
-                           membrane_prolongation, prolongation)
+from .prolongation import membrane_prolongation, prolongation  # noqa: F401 (mg.membrane_prolongation)
 from ..kernels import multigrid as km
 
 #: capture the V-cycle as a CUDA graph on CUDA devices (Multigrid.apply); False: plain launches
